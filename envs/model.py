@@ -1,0 +1,53 @@
+"""The MuJoCo model of one scene: the ANYmal D MJCF plus a terrain grid as a heightfield."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from envs import anymal_d
+from terrains.grid import TerrainGrid
+from terrains import tiles
+
+TERRAIN_GEOM = "terrain"
+HFIELD_BASE = 0.1  # m of solid below the heightfield's lowest point
+
+
+def build_model(grid: TerrainGrid, *, timestep: float = 0.005, iterations: int = 4,
+                ls_iterations: int = 8, impratio: float = 10.0, friction: float = 1.0,
+                knee_collision: bool = True) -> mujoco.MjModel:
+    """Compiles the robot on `grid`.
+
+    Args:
+      grid: the terrain; its heights become the heightfield `terrain`, centred on the world origin.
+      timestep: physics step in seconds.
+      iterations, ls_iterations: constraint solver and line-search iterations.
+      impratio: friction-to-normal impedance ratio; at 1 the feet creep apart under a standing robot
+        (about 6 cm in 6 s at kp 80), at 10 they hold (about 1 cm).
+      friction: sliding friction of the terrain (MuJoCo takes the larger of the two geoms').
+      knee_collision: let the knee spheres collide with the terrain (the feet always do).
+    """
+    spec = mujoco.MjSpec.from_file(str(anymal_d.XML_PATH))
+    heights = np.asarray(grid.heights, dtype=np.float64)
+    nrow, ncol = heights.shape
+    lowest = min(float(heights.min()), -tiles.PIT_DEPTH)
+    span = max(float(heights.max()) - lowest, 1e-3)
+    data = ((heights - lowest) / span).ravel()
+    # MuJoCo rescales `userdata` to [0, 1] when compiling; the exact data is written after compiling.
+    spec.add_hfield(name=TERRAIN_GEOM, nrow=nrow, ncol=ncol, userdata=data.tolist(),
+                    size=[(ncol - 1) * grid.resolution / 2, (nrow - 1) * grid.resolution / 2,
+                          span, HFIELD_BASE])
+    spec.worldbody.add_geom(
+        name=TERRAIN_GEOM, type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname=TERRAIN_GEOM,
+        pos=[0.0, 0.0, lowest], contype=0, conaffinity=1, condim=3,
+        friction=[friction, 0.005, 0.0001], rgba=[0.55, 0.55, 0.5, 1.0])
+    spec.option.timestep = timestep
+    spec.option.iterations = iterations
+    spec.option.ls_iterations = ls_iterations
+    spec.option.impratio = impratio
+    model = spec.compile()
+    model.hfield_data[:] = data
+    if not knee_collision:
+        for name in anymal_d.KNEE_GEOMS:
+            model.geom(name).contype = 0
+    return model

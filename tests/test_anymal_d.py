@@ -1,0 +1,143 @@
+"""The ANYmal D model against the URDF, and standing under PD in MJX."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+import pytest
+from mujoco import mjx
+
+from envs import anymal_d
+from tests.conftest import DATA
+
+URDF = DATA / "anymal_d.urdf"
+
+
+def _rpy_matrix(rpy):
+    r, p, y = rpy
+    rx = np.array([[1, 0, 0], [0, np.cos(r), -np.sin(r)], [0, np.sin(r), np.cos(r)]])
+    ry = np.array([[np.cos(p), 0, np.sin(p)], [0, 1, 0], [-np.sin(p), 0, np.cos(p)]])
+    rz = np.array([[np.cos(y), -np.sin(y), 0], [np.sin(y), np.cos(y), 0], [0, 0, 1]])
+    return rz @ ry @ rx
+
+
+def _axis_angle(axis, angle):
+    axis = np.asarray(axis, float) / np.linalg.norm(axis)
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * k @ k
+
+
+def _floats(text, default="0 0 0"):
+    return np.array([float(v) for v in (text or default).split()])
+
+
+def urdf_link_poses(joint_angles: dict[str, float]):
+    """World (R, p) of every URDF link with the base at the origin, by the URDF's own joint chain."""
+    root = ET.parse(URDF).getroot()
+    by_child = {}
+    for joint in root.iter("joint"):
+        origin = joint.find("origin")
+        axis = joint.find("axis")
+        by_child[joint.find("child").get("link")] = (
+            joint.find("parent").get("link"), joint.get("name"), joint.get("type"),
+            _floats(origin.get("xyz") if origin is not None else None),
+            _floats(origin.get("rpy") if origin is not None else None),
+            _floats(axis.get("xyz") if axis is not None else None, "1 0 0"))
+    poses = {"base": (np.eye(3), np.zeros(3))}
+
+    def pose(link):
+        if link not in poses:
+            parent, name, kind, xyz, rpy, axis = by_child[link]
+            rot, pos = pose(parent)
+            local = _rpy_matrix(rpy)
+            if kind == "revolute":
+                local = local @ _axis_angle(axis, joint_angles.get(name, 0.0))
+            poses[link] = (rot @ local, pos + rot @ xyz)
+        return poses[link]
+
+    for link in by_child:
+        pose(link)
+    return root, poses
+
+
+def test_mjcf_compiles_and_mjx_accepts_it(flat_model):
+    mjx.put_model(flat_model)
+    robot = mujoco.MjModel.from_xml_path(str(anymal_d.XML_PATH))
+    assert robot.nu == anymal_d.NUM_JOINTS == 12
+    names = [robot.joint(i).name for i in range(1, robot.njnt)]
+    assert tuple(names) == anymal_d.JOINT_NAMES
+    assert tuple(robot.actuator(i).name for i in range(robot.nu)) == anymal_d.JOINT_NAMES
+    # No cylinder takes part in collisions (MJX cannot collide them).
+    colliding = (robot.geom_contype | robot.geom_conaffinity) > 0
+    assert not np.any(robot.geom_type[colliding] == mujoco.mjtGeom.mjGEOM_CYLINDER)
+    for i in range(robot.nu):
+        np.testing.assert_allclose(robot.actuator_ctrlrange[i], [-80, 80])
+
+
+def test_total_mass_matches_urdf():
+    robot = mujoco.MjModel.from_xml_path(str(anymal_d.XML_PATH))
+    root, _ = urdf_link_poses({})
+    urdf_mass = sum(float(m.get("value")) for m in root.iter("mass"))
+    assert robot.body_subtreemass[1] == pytest.approx(urdf_mass, abs=1e-3)
+    assert urdf_mass == pytest.approx(anymal_d.TOTAL_MASS, abs=0.1)
+
+
+def test_feet_at_default_pose_match_urdf():
+    robot = mujoco.MjModel.from_xml_path(str(anymal_d.XML_PATH))
+    data = mujoco.MjData(robot)
+    data.qpos[:7] = [0, 0, 0, 1, 0, 0, 0]
+    data.qpos[7:] = anymal_d.DEFAULT_JOINT_POS
+    mujoco.mj_kinematics(robot, data)
+    root, poses = urdf_link_poses(dict(zip(anymal_d.JOINT_NAMES, anymal_d.DEFAULT_JOINT_POS)))
+    for leg, geom in zip(anymal_d.LEGS, anymal_d.FOOT_GEOMS):
+        link = root.find(f"link[@name='{leg}_FOOT']")
+        sphere = [c for c in link.iter("collision") if c.find("geometry/sphere") is not None][0]
+        rot, pos = poses[f"{leg}_FOOT"]
+        urdf_centre = pos + rot @ _floats(sphere.find("origin").get("xyz"))
+        np.testing.assert_allclose(data.geom_xpos[robot.geom(geom).id], urdf_centre, atol=1e-4)
+        depth = -(data.geom_xpos[robot.geom(geom).id][2] - anymal_d.FOOT_RADIUS)
+        assert depth == pytest.approx(anymal_d.DEFAULT_FOOT_DEPTH, abs=5e-4)
+
+
+def test_mirror_maps_are_involutions_and_map_the_default_pose():
+    for perm, sign in ((anymal_d.MIRROR_LR_PERM, anymal_d.MIRROR_LR_SIGN),
+                       (anymal_d.MIRROR_FB_PERM, anymal_d.MIRROR_FB_SIGN)):
+        x = np.random.default_rng(0).normal(size=12)
+        once = sign * x[perm]
+        np.testing.assert_allclose(sign * once[perm], x)
+        np.testing.assert_allclose(sign * anymal_d.DEFAULT_JOINT_POS[perm], anymal_d.DEFAULT_JOINT_POS)
+    robot = mujoco.MjModel.from_xml_path(str(anymal_d.XML_PATH))
+    lo, hi = robot.jnt_range[1:, 0], robot.jnt_range[1:, 1]
+    haa = np.arange(0, 12, 3)
+    # Left-right mirrors the HAA ranges (negated and swapped); front-back keeps them.
+    lr, fb = anymal_d.MIRROR_LR_PERM[haa], anymal_d.MIRROR_FB_PERM[haa]
+    np.testing.assert_allclose(-hi[lr], lo[haa], atol=1e-6)
+    np.testing.assert_allclose(lo[fb], lo[haa], atol=1e-6)
+
+
+def test_stands_under_pd_on_flat_ground_in_mjx(flat_model):
+    """Two seconds at the default pose with kp 80, kd 2: no fall, no drift beyond a few cm."""
+    mx = mjx.put_model(flat_model)
+    data = mujoco.MjData(flat_model)
+    mujoco.mj_resetDataKeyframe(flat_model, data, 0)
+    dx = mjx.put_data(flat_model, data)
+    target = jnp.asarray(anymal_d.DEFAULT_JOINT_POS)
+
+    def physics_step(dx, _):
+        torque = 80.0 * (target - dx.qpos[7:]) - 2.0 * dx.qvel[6:]
+        torque = jnp.clip(torque, -anymal_d.EFFORT_LIMIT, anymal_d.EFFORT_LIMIT)
+        dx = mjx.step(mx, dx.replace(ctrl=torque))
+        return dx, dx.qpos[:3]
+
+    steps = int(round(2.0 / flat_model.opt.timestep))
+    _, trajectory = jax.jit(lambda d: jax.lax.scan(physics_step, d, None, length=steps))(dx)
+    trajectory = np.asarray(trajectory)
+    assert np.all(np.isfinite(trajectory))
+    assert np.linalg.norm(trajectory[-1, :2] - trajectory[0, :2]) < 0.03
+    # Settles on its feet: above 0.5 m, and still by the end (last 0.5 s moves under 5 mm).
+    assert trajectory[-1, 2] > 0.5
+    assert np.ptp(trajectory[-steps // 4:, 2]) < 0.005
