@@ -1,0 +1,92 @@
+"""Terrain curriculum: pure update rules for a robot's tile band when its episode ends.
+
+Both rules promote a robot that reached its target (no fall, within the success radius at the end)
+and send a robot that solved the hardest band to a uniformly random band.
+
+* `relaxed` (the paper's): demote only when the policy did no better than random actions. The measure
+  is the remaining-distance ratio `d_end / d_start` (distance to the target at the episode's end over
+  the distance at its start; an early fall ends the episode, so its ratio is taken there). Random
+  actions get `random_baseline[band]`, the mean ratio that uniform random actions reach on that band,
+  measured by `measure_random_baseline` before training (1.0, "no progress", until measured). A
+  robot is demoted when its ratio is at least that; otherwise it stays on its band until it succeeds.
+* `standard` (Rudin et al. 2022, the paper's "w/o curriculum" ablation): demote whenever the robot did
+  not reach its target.
+* `fixed`: robots stay on their band (evaluation on given levels).
+
+The curriculum state is the per-env band index in the env state (`info["band"]`) and the per-band
+baseline (`info["random_baseline"]`); nothing lives in Python objects.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+MODES = ("relaxed", "standard", "fixed")
+
+
+def next_band(band: jax.Array, success: jax.Array, distance_ratio: jax.Array,
+              random_baseline: jax.Array, rng: jax.Array, *, num_bands: int,
+              mode: str) -> jax.Array:
+    """The band of a robot's next episode.
+
+    Args:
+      band: int32 [] current band.
+      success: bool [] reached the target without falling.
+      distance_ratio: float [] remaining distance over start distance.
+      random_baseline: float [num_bands] the ratio random actions reach per band.
+      rng: key for the random band after solving the hardest one.
+      num_bands: number of bands.
+      mode: "relaxed" or "standard".
+    """
+    if mode == "fixed":
+        return band
+    if mode == "relaxed":
+        demote = (~success) & (distance_ratio >= random_baseline[band])
+    elif mode == "standard":
+        demote = ~success
+    else:
+        raise ValueError(f"unknown curriculum mode {mode!r}; expected one of {MODES}")
+    stepped = jnp.clip(band + success.astype(jnp.int32) - demote.astype(jnp.int32), 0, num_bands - 1)
+    solved_hardest = success & (band == num_bands - 1)
+    random_band = jax.random.randint(rng, (), 0, num_bands)
+    return jnp.where(solved_hardest, random_band, stepped).astype(jnp.int32)
+
+
+def measure_random_baseline(env, num_envs: int, rng: jax.Array) -> jax.Array:
+    """Mean remaining-distance ratio of uniform random actions in [-1, 1] per band, [num_bands].
+
+    Runs one episode per env (envs spread evenly over the bands) under random actions and averages
+    `d_end / d_start` per band. Bands no env reached keep 1.0.
+    """
+    num_bands = env.num_bands
+    reset_rng, act_rng = jax.random.split(rng)
+    bands = jnp.arange(num_envs, dtype=jnp.int32) % num_bands
+    state = jax.vmap(env.reset_on_band)(jax.random.split(reset_rng, num_envs), bands)
+    max_steps = env.max_episode_steps
+
+    def one_step(carry, key):
+        state, ratio, finished = carry
+        action = jax.random.uniform(key, (num_envs, env.action_size), minval=-1.0, maxval=1.0)
+        state = jax.vmap(env.step)(state, action)
+        ended = state.done.astype(bool) & ~finished
+        ratio = jnp.where(ended, state.metrics["distance_ratio"], ratio)
+        return (state, ratio, finished | ended), None
+
+    init = (state, jnp.ones(num_envs), jnp.zeros(num_envs, bool))
+    (_, ratio, finished), _ = jax.lax.scan(one_step, init, jax.random.split(act_rng, max_steps))
+    counts = jax.ops.segment_sum(finished.astype(jnp.float32), bands, num_bands)
+    sums = jax.ops.segment_sum(jnp.where(finished, ratio, 0.0), bands, num_bands)
+    return jnp.where(counts > 0, sums / jnp.maximum(counts, 1.0), 1.0)
+
+
+def next_band_velocity(band: jax.Array, walked: jax.Array, commanded: jax.Array, tile_size: float,
+                       rng: jax.Array, *, num_bands: int) -> jax.Array:
+    """legged_gym's velocity-tracking rule: up after walking over half a tile, down after walking
+    less than half the commanded distance; a robot that passes the hardest band goes to a random one.
+    """
+    up = walked > tile_size / 2
+    down = (walked < 0.5 * commanded) & ~up
+    stepped = jnp.clip(band + up.astype(jnp.int32) - down.astype(jnp.int32), 0, num_bands - 1)
+    random_band = jax.random.randint(rng, (), 0, num_bands)
+    return jnp.where(up & (band == num_bands - 1), random_band, stepped).astype(jnp.int32)

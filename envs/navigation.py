@@ -1,0 +1,389 @@
+"""The paper's navigation task for ANYmal D on risky terrain, as a functional MJX env.
+
+`reset(rng) -> State` and `step(State, action) -> State` act on one env and are meant to be
+`jax.vmap`-ed; everything an episode needs (MJX data, tile band and variant, target, clock, last
+action, randomized physics, curriculum baseline, reward sums) lives in `State.info`, so the env object
+holds only constants. An episode that ends (fall or time-out) resets inside `step`, after the
+curriculum moved the robot to its next band; `done` and `reward` belong to the step that ended it,
+`obs` to the new episode (Brax's auto-reset convention).
+
+The task (paper Sec. II.A): reach a target position and heading by the end of an episode of random
+length T. Targets are `task.target_distance` away from the spawn point in a random direction
+(`task.direction = "any"`, Stones-Everywhere) or along +-x (`"x"`, the row and beam terrains). The
+episode is a finite horizon: time-outs are terminal and the observation holds the time left.
+
+Observation (all flattened, `LAYOUT`): base linear and angular velocity (base frame), projected
+gravity, joint positions (minus the default pose) and velocities, last action, target position in
+the base's yaw frame, (cos, sin) of the heading error psi* - psi, time left, and the 25 x 16 height
+scan as base height minus terrain height. Uniform noise as ETH's configs add it (`noise`).
+
+Action: 12 joint position offsets; target = default pose + `action_scale` * action, tracked by a PD
+law on every physics step, torques clipped at 80 N m (times the motor strength randomization).
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from brax.envs.base import Env, State
+from ml_collections import config_dict
+from mujoco import mjx
+from mujoco.mjx._src import support as mjx_support
+
+from envs import anymal_d, curriculum, randomize, rewards, symmetry
+from envs.model import TERRAIN_GEOM, build_model
+from terrains import grid as terrain_grid
+from terrains import scan, tiles
+
+LAYOUT = (("base_lin_vel", 3), ("base_ang_vel", 3), ("gravity", 3), ("joint_pos", 12),
+          ("joint_vel", 12), ("last_action", 12), ("target_pos", 2), ("target_heading", 2),
+          ("time_left", 1), ("height_scan", 400))
+SCAN_CLIP = (-1.0, 2.0)  # m, base height minus terrain height
+
+
+def default_config() -> config_dict.ConfigDict:
+    """Stones-Everywhere, the generalist's terrain; configs/*.py override per terrain."""
+    return config_dict.ConfigDict(dict(
+        terrain=dict(name="stones_everywhere", levels=tuple(range(tiles.NUM_LEVELS)),
+                     num_variants=8, tile_size=tiles.TILE_SIZE, resolution=tiles.RESOLUTION, seed=0),
+        sim=dict(timestep=0.005, decimation=4, iterations=4, ls_iterations=8, impratio=10.0,
+                 friction=1.0, knee_collision=True),
+        control=dict(kp=80.0, kd=2.0, action_scale=0.5, action_clip=10.0),
+        task=dict(episode_length=(5.0, 7.0), target_distance=(1.5, 4.9), direction="any",
+                  spawn_yaw_range=math.pi, heading_range=math.pi, spawn_jitter=0.2,
+                  joint_jitter=0.05, success_radius=0.5),
+        termination=dict(min_base_height=-0.25),
+        # Uniform noise amplitudes per observation block (legged_gym's, in physical units).
+        noise=dict(enabled=True, base_lin_vel=0.1, base_ang_vel=0.2, gravity=0.05, joint_pos=0.01,
+                   joint_vel=1.5, height_scan=0.1),
+        randomize=randomize.default_config(),
+        rewards=rewards.default_config(),
+        curriculum=dict(mode="relaxed", initial_max_band=1),
+    ))
+
+
+def make_grid(terrain: config_dict.ConfigDict) -> terrain_grid.TerrainGrid:
+    """The terrain grid a config names (`flat` is one flat tile, for tests and quick experiments)."""
+    if terrain.name == "flat":
+        return terrain_grid.flat_grid(terrain.tile_size)
+    return terrain_grid.build_grid(terrain.name, levels=tuple(terrain.levels),
+                                   num_variants=terrain.num_variants, tile_size=terrain.tile_size,
+                                   resolution=terrain.resolution, seed=terrain.seed)
+
+
+def _wrap_angle(a):
+    return jnp.arctan2(jnp.sin(a), jnp.cos(a))
+
+
+def _yaw(quat):
+    w, x, y, z = quat[0], quat[1], quat[2], quat[3]
+    return jnp.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def _quat_to_mat(quat):
+    w, x, y, z = quat[0], quat[1], quat[2], quat[3]
+    return jnp.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def _select(pred, on_true, on_false):
+    return jax.tree_util.tree_map(lambda a, b: jnp.where(pred, a, b), on_true, on_false)
+
+
+class NavigationEnv(Env):
+    """Navigation to a target position and heading on a terrain grid (see the module docstring)."""
+
+    layout = LAYOUT
+    reward_terms = rewards.TERMS
+    curriculum_modes = curriculum.MODES
+
+    def __init__(self, config: config_dict.ConfigDict, grid: terrain_grid.TerrainGrid | None = None):
+        self.config = config
+        self.grid = grid if grid is not None else make_grid(config.terrain)
+        sim = config.sim
+        self.mj_model = build_model(self.grid, timestep=sim.timestep, iterations=sim.iterations,
+                                    ls_iterations=sim.ls_iterations, impratio=sim.impratio,
+                                    friction=sim.friction, knee_collision=sim.knee_collision)
+        self.mjx_model = mjx.put_model(self.mj_model)
+        self.dt = sim.timestep * sim.decimation
+        self.hmap = scan.HeightMap.from_grid(self.grid)
+        self.num_bands = self.grid.num_levels
+        self.max_episode_steps = int(math.ceil(config.task.episode_length[1] / self.dt))
+        if config.curriculum.mode not in self.curriculum_modes:
+            raise ValueError(f"curriculum.mode {config.curriculum.mode!r} is not one of "
+                             f"{self.curriculum_modes}")
+        if config.task.direction not in ("any", "x"):
+            raise ValueError(f"task.direction must be 'any' or 'x', got {config.task.direction!r}")
+        unknown = set(config.rewards.keys()) - set(self.reward_terms)
+        if unknown:
+            raise ValueError(f"unknown reward terms in config: {sorted(unknown)}; "
+                             f"known: {sorted(self.reward_terms)}")
+
+        m = self.mj_model
+        self._tile_centres = jnp.asarray(self.grid.tile_centres())
+        self._band_levels = jnp.asarray(self.grid.levels, dtype=jnp.int32)
+        self._default_pose = jnp.asarray(anymal_d.DEFAULT_JOINT_POS)
+        self._base_body = m.body("base").id
+        self._foot_sites = np.array([m.site(n).id for n in anymal_d.FOOT_SITES])
+        self._friction_geoms = np.array(
+            [m.geom(n).id for n in anymal_d.FOOT_GEOMS + anymal_d.KNEE_GEOMS + (TERRAIN_GEOM,)])
+        probes = anymal_d.BASE_PROBES + anymal_d.THIGH_PROBES + anymal_d.SHANK_PROBES
+        self._probe_sites = np.array([m.site(n).id for n in probes])
+        self._probe_radii = jnp.asarray(m.site_size[self._probe_sites, 0])
+        n_base, n_thigh = len(anymal_d.BASE_PROBES), len(anymal_d.THIGH_PROBES)
+        self._is_base_probe = np.arange(len(probes)) < n_base
+        self._is_thigh_probe = (np.arange(len(probes)) >= n_base) & (
+            np.arange(len(probes)) < n_base + n_thigh)
+        # Probes -> leg segments (4 thighs, 4 shanks) for the collision count.
+        thigh_leg = [anymal_d.LEGS.index(n[:2]) for n in anymal_d.THIGH_PROBES]
+        shank_leg = [anymal_d.LEGS.index(n[:2]) for n in anymal_d.SHANK_PROBES]
+        segment = np.zeros((len(probes), 8), np.float32)
+        for i, leg in enumerate(thigh_leg):
+            segment[n_base + i, leg] = 1.0
+        for i, leg in enumerate(shank_leg):
+            segment[n_base + n_thigh + i, 4 + leg] = 1.0
+        self._probe_segments = jnp.asarray(segment)
+        self._template = mjx.make_data(self.mjx_model)
+        self._foot_contacts = self._foot_contact_matrix()
+
+    # --- Brax Env interface ---------------------------------------------------------------------
+    @property
+    def observation_size(self) -> int:
+        return sum(size for _, size in self.layout)
+
+    @property
+    def action_size(self) -> int:
+        return anymal_d.NUM_JOINTS
+
+    @property
+    def backend(self) -> str:
+        return "mjx"
+
+    def mirror_observation(self, obs: jax.Array, kind: str) -> jax.Array:
+        return symmetry.mirror_observation(obs, self.layout, kind)
+
+    def mirror_action(self, action: jax.Array, kind: str) -> jax.Array:
+        return symmetry.mirror_joints(action, kind)
+
+    def reset(self, rng: jax.Array) -> State:
+        band_key, rng = jax.random.split(rng)
+        top = min(self.config.curriculum.initial_max_band, self.num_bands - 1)
+        return self.reset_on_band(rng, jax.random.randint(band_key, (), 0, top + 1))
+
+    def reset_on_band(self, rng: jax.Array, band: jax.Array) -> State:
+        """A new episode on tile band `band` (a random variant)."""
+        variant_key, episode_key, rng = jax.random.split(rng, 3)
+        variant = jax.random.randint(variant_key, (), 0, self.grid.num_variants)
+        data, info = self._new_episode(episode_key, jnp.asarray(band, jnp.int32), variant)
+        info.update(rng=rng, iteration=jnp.zeros((), jnp.int32),
+                    random_baseline=jnp.ones(self.num_bands))
+        obs_key, info["rng"] = jax.random.split(info["rng"])
+        metrics = {"sum/" + name: jnp.zeros(()) for name in self._active_terms()}
+        metrics.update(self._episode_metrics(info, jnp.zeros(()), jnp.zeros((), bool),
+                                             jnp.zeros((), bool), jnp.ones(())))
+        return State(pipeline_state=data, obs=self._observe(data, info, obs_key),
+                     reward=jnp.zeros(()), done=jnp.zeros(()), metrics=metrics, info=info)
+
+    def step(self, state: State, action: jax.Array) -> State:
+        info = dict(state.info)
+        rng, push_key, band_key, reset_key, obs_key = jax.random.split(info["rng"], 5)
+        c = self.config
+        action = jnp.clip(action, -c.control.action_clip, c.control.action_clip)
+        model = randomize.apply(self.mjx_model, info["physics"], self._base_body,
+                                self._friction_geoms)
+        data = state.pipeline_state
+        push = randomize.push_velocity(push_key, c.randomize, self.dt)
+        data = data.replace(qvel=data.qvel.at[:2].add(push))
+        data, desired_torque, torque = self._physics(model, data, action, info["physics"])
+
+        info["step"] = info["step"] + 1
+        qpos, qvel = data.qpos, data.qvel
+        rot = _quat_to_mat(qpos[3:7])
+        feet_pos = data.site_xpos[self._foot_sites]
+        feet_vel = (feet_pos - info["prev_feet_pos"]) / self.dt
+        probes = data.site_xpos[self._probe_sites]
+        touching = probes[:, 2] - self._probe_radii < scan.height_at(self.hmap, probes[:, :2])
+        finite = jnp.all(jnp.isfinite(qpos)) & jnp.all(jnp.isfinite(qvel))
+        fell = (jnp.any(touching & (self._is_base_probe | self._is_thigh_probe))
+                | (qpos[2] < c.termination.min_base_height) | ~finite)
+        time = info["step"] * self.dt
+        time_out = time >= info["episode_length"] - 1e-6
+        done = fell | time_out
+        physical = dict(
+            time=time, lin_vel=qvel[:3], ang_vel=qvel[3:6],
+            base_lin_acc=(qvel[:3] - info["prev_base_vel"][:3]) / self.dt,
+            base_ang_acc=(qvel[3:6] - info["prev_base_vel"][3:]) / self.dt,
+            feet_acc=(feet_vel - info["prev_feet_vel"]) / self.dt, joint_vel=qvel[6:],
+            action=action, last_action=info["last_action"], torque=torque,
+            desired_torque=desired_torque, feet_force=self._feet_force(model, data),
+            collisions=jnp.sum(jnp.max(self._probe_segments * touching[:, None], axis=0)),
+            terminated=fell.astype(jnp.float32),
+            base_height=qpos[2] - scan.height_at(self.hmap, qpos[:2]),
+            gravity=rot.T @ jnp.array([0.0, 0.0, -1.0]), iteration=info["iteration"])
+        terms = self._reward_terms(physical, data, info)
+        terms = {k: jnp.where(jnp.isfinite(v), v, 0.0) for k, v in terms.items()}
+        reward = sum(terms.values())
+        sums = {k: state.metrics["sum/" + k] * (1.0 - state.done) + v for k, v in terms.items()}
+        success, progress, distance = self._outcome(data, info, fell, time_out)
+        metrics = {"sum/" + k: v for k, v in sums.items()}
+        metrics.update(self._episode_metrics(info, distance, success, fell, progress))
+        info = self._advance_task(info, physical)
+
+        info.update(rng=rng, last_action=action, prev_base_vel=qvel[:6], prev_feet_pos=feet_pos,
+                    prev_feet_vel=feet_vel)
+        next_band = self._next_band(info, success, progress, band_key)
+        variant_key, episode_key = jax.random.split(reset_key)
+        variant = jax.random.randint(variant_key, (), 0, self.grid.num_variants)
+        fresh_data, fresh_info = self._new_episode(episode_key, next_band, variant)
+        data = _select(done, fresh_data, data)
+        info.update(_select(done, fresh_info, {k: info[k] for k in fresh_info}))
+        obs = self._observe(data, info, obs_key)
+        return State(pipeline_state=data, obs=obs, reward=reward, done=done.astype(jnp.float32),
+                     metrics=metrics, info=info)
+
+    # --- the task: the hooks a variant (envs/velocity.py) overrides --------------------------------
+    def _sample_task(self, rng, xy, travel):
+        """Task entries of a new episode's info: target position and heading, start distance."""
+        c = self.config.task
+        heading_key, distance_key = jax.random.split(rng)
+        heading = _wrap_angle(travel + jax.random.uniform(heading_key, (), minval=-c.heading_range,
+                                                          maxval=c.heading_range))
+        distance = jax.random.uniform(distance_key, (), minval=c.target_distance[0],
+                                      maxval=c.target_distance[1])
+        target = xy + distance * jnp.array([jnp.cos(travel), jnp.sin(travel)])
+        return dict(target_pos=target, target_heading=heading, start_distance=distance)
+
+    def _task_observation(self, data, info) -> dict:
+        qpos = data.qpos
+        yaw = _yaw(qpos[3:7])
+        to_target = info["target_pos"] - qpos[:2]
+        cos, sin = jnp.cos(yaw), jnp.sin(yaw)
+        heading_error = _wrap_angle(info["target_heading"] - yaw)
+        return {"target_pos": jnp.array([cos * to_target[0] + sin * to_target[1],
+                                         -sin * to_target[0] + cos * to_target[1]]),
+                "target_heading": jnp.array([jnp.cos(heading_error), jnp.sin(heading_error)]),
+                "time_left": (info["episode_length"] - info["step"] * self.dt)[None]}
+
+    def _reward_terms(self, physical: dict, data, info) -> dict:
+        to_target = info["target_pos"] - data.qpos[:2]
+        distance = jnp.linalg.norm(to_target)
+        inputs = rewards.RewardInputs(
+            episode_length=info["episode_length"], distance=distance,
+            heading_error=_wrap_angle(_yaw(data.qpos[3:7]) - info["target_heading"]),
+            to_target=to_target / (distance + 1e-6), **physical)
+        return rewards.compute(inputs, self.config.rewards, self.dt)
+
+    def _outcome(self, data, info, fell, time_out):
+        """(success, progress ratio for the curriculum, distance to the target) of this step."""
+        distance = jnp.linalg.norm(info["target_pos"] - data.qpos[:2])
+        success = time_out & ~fell & (distance < self.config.task.success_radius)
+        return success, distance / info["start_distance"], distance
+
+    def _next_band(self, info, success, progress, rng):
+        return curriculum.next_band(info["band"], success, progress, info["random_baseline"], rng,
+                                    num_bands=self.num_bands, mode=self.config.curriculum.mode)
+
+    def _advance_task(self, info, physical):
+        """Task state carried to the next step (nothing for navigation)."""
+        return info
+
+    # --- pieces ---------------------------------------------------------------------------------
+    def _active_terms(self) -> list[str]:
+        return [k for k in self.config.rewards.keys() if self.config.rewards[k].weight != 0.0]
+
+    def _episode_metrics(self, info, distance, success, fell, distance_ratio):
+        band = info["band"]
+        return {"level": self._band_levels[band].astype(jnp.float32),
+                "level_hist": jax.nn.one_hot(band, self.num_bands),
+                "distance": distance, "success": success.astype(jnp.float32),
+                "fell": fell.astype(jnp.float32), "distance_ratio": distance_ratio,
+                "episode_time": info["step"] * self.dt}
+
+    def _physics(self, model, data, action, physics: randomize.PhysicsParams):
+        """`decimation` physics steps under the PD law: (data, desired torque, applied torque)."""
+        c = self.config.control
+        target = self._default_pose + c.action_scale * action
+
+        def substep(data, _):
+            desired = c.kp * (target - data.qpos[7:]) - c.kd * data.qvel[6:]
+            applied = jnp.clip(desired * physics.motor_strength, -anymal_d.EFFORT_LIMIT,
+                               anymal_d.EFFORT_LIMIT)
+            data = mjx.step(model, data.replace(ctrl=applied))
+            return data, (desired, applied)
+
+        data, (desired, applied) = jax.lax.scan(substep, data, None,
+                                                length=self.config.sim.decimation)
+        return data, desired[-1], applied[-1]
+
+    def _foot_contact_matrix(self) -> np.ndarray:
+        """[contacts of dim 3, 4] one-hot: which foot each contact slot belongs to."""
+        data = jax.jit(mjx.forward)(self.mjx_model, self._template)
+        _, slots = mjx_support.contact_force_dim(self.mjx_model, data, 3)
+        geoms = np.asarray(data._impl.contact.geom)[slots]
+        feet = [self.mj_model.geom(n).id for n in anymal_d.FOOT_GEOMS]
+        return np.stack([np.any(geoms == f, axis=1) for f in feet], axis=1).astype(np.float32)
+
+    def _feet_force(self, model, data) -> jax.Array:
+        """[4] magnitude of each foot's total contact force, N."""
+        force, slots = mjx_support.contact_force_dim(model, data, 3)
+        frames = data._impl.contact.frame[slots]
+        world = jnp.einsum("ci,cij->cj", force[:, :3], frames)
+        return jnp.linalg.norm(self._foot_contacts.T @ world, axis=-1)
+
+    def _new_episode(self, rng, band, variant):
+        """MJX data and episode info of a fresh episode on tile (band, variant)."""
+        c = self.config.task
+        keys = jax.random.split(rng, 9)
+        centre = self._tile_centres[band, variant]
+        xy = centre + jax.random.uniform(keys[0], (2,), minval=-c.spawn_jitter, maxval=c.spawn_jitter)
+        if c.direction == "any":
+            travel = jax.random.uniform(keys[1], (), minval=-jnp.pi, maxval=jnp.pi)
+        else:
+            travel = jnp.where(jax.random.bernoulli(keys[1]), 0.0, jnp.pi)
+        yaw = travel + jax.random.uniform(keys[2], (), minval=-c.spawn_yaw_range,
+                                          maxval=c.spawn_yaw_range)
+        length = jax.random.uniform(keys[5], (), minval=c.episode_length[0],
+                                    maxval=c.episode_length[1])
+        # Whole control steps, so that the time-out falls on a step.
+        length = jnp.round(length / self.dt) * self.dt
+        joints = self._default_pose + jax.random.uniform(
+            keys[6], (anymal_d.NUM_JOINTS,), minval=-c.joint_jitter, maxval=c.joint_jitter)
+        z = anymal_d.DEFAULT_BASE_HEIGHT + scan.height_at(self.hmap, xy)
+        quat = jnp.array([jnp.cos(yaw / 2), 0.0, 0.0, jnp.sin(yaw / 2)])
+        qpos = jnp.concatenate([xy, z[None], quat, joints])
+        data = self._template.replace(qpos=qpos, qvel=jnp.zeros_like(self._template.qvel))
+        data = mjx.kinematics(self.mjx_model, data)
+        physics = randomize.sample(keys[7], self.config.randomize, self.config.sim.friction)
+        info = dict(band=band, variant=variant, step=jnp.zeros((), jnp.int32),
+                    episode_length=length, last_action=jnp.zeros(anymal_d.NUM_JOINTS),
+                    prev_base_vel=jnp.zeros(6), prev_feet_pos=data.site_xpos[self._foot_sites],
+                    prev_feet_vel=jnp.zeros((4, 3)), physics=physics,
+                    **self._sample_task(keys[3], xy, travel))
+        return data, info
+
+    def _observe(self, data, info, rng) -> jax.Array:
+        qpos, qvel = data.qpos, data.qvel
+        rot = _quat_to_mat(qpos[3:7])
+        yaw = _yaw(qpos[3:7])
+        drift = info["physics"].scan_drift
+        heights = scan.height_scan(self.hmap, qpos[:2], yaw, drift[:2]) + drift[2]
+        blocks = {
+            "base_lin_vel": rot.T @ qvel[:3], "base_ang_vel": qvel[3:6],
+            "gravity": rot.T @ jnp.array([0.0, 0.0, -1.0]),
+            "joint_pos": qpos[7:] - self._default_pose, "joint_vel": qvel[6:],
+            "last_action": info["last_action"],
+            "height_scan": jnp.clip(qpos[2] - heights, *SCAN_CLIP),
+            **self._task_observation(data, info),
+        }
+        obs = jnp.concatenate([blocks[name] for name, _ in self.layout])
+        noise = self.config.noise
+        if noise.enabled:
+            scale = jnp.concatenate([jnp.full(size, noise[name] if name in noise else 0.0)
+                                     for name, size in self.layout])
+            obs = obs + scale * jax.random.uniform(rng, obs.shape, minval=-1.0, maxval=1.0)
+        return jnp.where(jnp.isfinite(obs), obs, 0.0)
