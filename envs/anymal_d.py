@@ -45,6 +45,18 @@ DEFAULT_FOOT_DEPTH = 0.5885
 EFFORT_LIMIT = 80.0  # N m, the drives' torque limit
 VELOCITY_LIMIT = 7.5  # rad/s, ETH's config; the paper's joint velocity limit reward uses it
 URDF_VELOCITY_LIMIT = 8.5  # rad/s
+# ANYdrive 3 as a DC motor (Isaac Lab's ANYDRIVE_3_SIMPLE_ACTUATOR_CFG): the torque available in the
+# direction of motion falls linearly from SATURATION_EFFORT at rest to 0 at VELOCITY_LIMIT.
+SATURATION_EFFORT = 120.0  # N m
+
+
+def drive_torque(desired, joint_vel):
+    """Clips desired joint torques [..., 12] to the drives' torque-speed curve and effort limit."""
+    import jax.numpy as jnp
+
+    upper = jnp.clip(SATURATION_EFFORT * (1.0 - joint_vel / VELOCITY_LIMIT), 0.0, EFFORT_LIMIT)
+    lower = jnp.clip(SATURATION_EFFORT * (-1.0 - joint_vel / VELOCITY_LIMIT), -EFFORT_LIMIT, 0.0)
+    return jnp.clip(desired, lower, upper)
 
 # --- Mirror maps -----------------------------------------------------------------------------------
 # A mirror of joint-space vectors is `x_mirrored = sign * x[perm]`.

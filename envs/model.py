@@ -10,24 +10,40 @@ from terrains.grid import TerrainGrid
 from terrains import tiles
 
 TERRAIN_GEOM = "terrain"
-HFIELD_BASE = 0.1  # m of solid below the heightfield's lowest point
+HFIELD_BASE = 0.3  # m of solid below the heightfield's lowest point (no tunnelling through pit floors)
 
 
 def build_model(grid: TerrainGrid, *, timestep: float = 0.005, iterations: int = 4,
                 ls_iterations: int = 8, impratio: float = 10.0, friction: float = 1.0,
-                knee_collision: bool = True) -> mujoco.MjModel:
+                knee_collision: bool = False) -> mujoco.MjModel:
     """Compiles the robot on `grid`.
 
     Args:
       grid: the terrain; its heights become the heightfield `terrain`, centred on the world origin.
+        A `flat` grid becomes a plane at height 0 instead: exact, mirror-symmetric (a heightfield's
+        triangles are not) and cheaper to collide.
       timestep: physics step in seconds.
       iterations, ls_iterations: constraint solver and line-search iterations.
       impratio: friction-to-normal impedance ratio; at 1 the feet creep apart under a standing robot
         (about 6 cm in 6 s at kp 80), at 10 they hold (about 1 cm).
       friction: sliding friction of the terrain (MuJoCo takes the larger of the two geoms').
-      knee_collision: let the knee spheres collide with the terrain (the feet always do).
+      knee_collision: let the knee spheres collide with the terrain (the feet always do). Off by
+        default: MJX turns every heightfield contact normal without an upward component into the top
+        face's normal, so a 6 cm knee sphere that gets inside a 1 m pit wall (three 2 cm cells) is
+        launched upward (seen in 6 % of random-action steps on level 9); the feet (3 cm) are not. The
+        knees' probe sites still count for the collision penalty.
     """
     spec = mujoco.MjSpec.from_file(str(anymal_d.XML_PATH))
+    spec.option.timestep = timestep
+    spec.option.iterations = iterations
+    spec.option.ls_iterations = ls_iterations
+    spec.option.impratio = impratio
+    contact = dict(name=TERRAIN_GEOM, contype=0, conaffinity=1, condim=3,
+                   friction=[friction, 0.005, 0.0001], rgba=[0.55, 0.55, 0.5, 1.0])
+    if grid.terrain == "flat":
+        half = grid.tile_size / 2
+        spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_PLANE, size=[half, half, 0.1], **contact)
+        return _finish(spec.compile(), knee_collision)
     heights = np.asarray(grid.heights, dtype=np.float64)
     nrow, ncol = heights.shape
     lowest = min(float(heights.min()), -tiles.PIT_DEPTH)
@@ -37,16 +53,14 @@ def build_model(grid: TerrainGrid, *, timestep: float = 0.005, iterations: int =
     spec.add_hfield(name=TERRAIN_GEOM, nrow=nrow, ncol=ncol, userdata=data.tolist(),
                     size=[(ncol - 1) * grid.resolution / 2, (nrow - 1) * grid.resolution / 2,
                           span, HFIELD_BASE])
-    spec.worldbody.add_geom(
-        name=TERRAIN_GEOM, type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname=TERRAIN_GEOM,
-        pos=[0.0, 0.0, lowest], contype=0, conaffinity=1, condim=3,
-        friction=[friction, 0.005, 0.0001], rgba=[0.55, 0.55, 0.5, 1.0])
-    spec.option.timestep = timestep
-    spec.option.iterations = iterations
-    spec.option.ls_iterations = ls_iterations
-    spec.option.impratio = impratio
+    spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname=TERRAIN_GEOM,
+                            pos=[0.0, 0.0, lowest], **contact)
     model = spec.compile()
     model.hfield_data[:] = data
+    return _finish(model, knee_collision)
+
+
+def _finish(model: mujoco.MjModel, knee_collision: bool) -> mujoco.MjModel:
     if not knee_collision:
         for name in anymal_d.KNEE_GEOMS:
             model.geom(name).contype = 0

@@ -18,7 +18,8 @@ the base's yaw frame, (cos, sin) of the heading error psi* - psi, time left, and
 scan as base height minus terrain height. Uniform noise as ETH's configs add it (`noise`).
 
 Action: 12 joint position offsets; target = default pose + `action_scale` * action, tracked by a PD
-law on every physics step, torques clipped at 80 N m (times the motor strength randomization).
+law on every physics step (times the motor strength randomization), torques limited by the drives'
+torque-speed curve (`anymal_d.drive_torque`: 80 N m, falling to 0 at 7.5 rad/s).
 """
 
 from __future__ import annotations
@@ -50,7 +51,7 @@ def default_config() -> config_dict.ConfigDict:
         terrain=dict(name="stones_everywhere", levels=tuple(range(tiles.NUM_LEVELS)),
                      num_variants=8, tile_size=tiles.TILE_SIZE, resolution=tiles.RESOLUTION, seed=0),
         sim=dict(timestep=0.005, decimation=4, iterations=4, ls_iterations=8, impratio=10.0,
-                 friction=1.0, knee_collision=True),
+                 friction=1.0, knee_collision=False),
         control=dict(kp=80.0, kd=2.0, action_scale=0.5, action_clip=10.0),
         task=dict(episode_length=(5.0, 7.0), target_distance=(1.5, 4.9), direction="any",
                   spawn_yaw_range=math.pi, heading_range=math.pi, spawn_jitter=0.2,
@@ -311,8 +312,7 @@ class NavigationEnv(Env):
 
         def substep(data, _):
             desired = c.kp * (target - data.qpos[7:]) - c.kd * data.qvel[6:]
-            applied = jnp.clip(desired * physics.motor_strength, -anymal_d.EFFORT_LIMIT,
-                               anymal_d.EFFORT_LIMIT)
+            applied = anymal_d.drive_torque(desired * physics.motor_strength, data.qvel[6:])
             data = mjx.step(model, data.replace(ctrl=applied))
             return data, (desired, applied)
 

@@ -13,8 +13,48 @@ DATA = ROOT / "tests" / "data"
 
 
 @pytest.fixture(scope="session")
-def flat_model():
+def platform_model():
+    """The robot on a 4 m Stones-Everywhere heightfield tile; it spawns on the 1.2 m flat platform."""
     from envs.model import build_model
-    from terrains.grid import flat_grid
+    from terrains.grid import build_grid
 
-    return build_model(flat_grid())
+    return build_model(build_grid("stones_everywhere", levels=(0,), num_variants=1, tile_size=4.0))
+
+
+def _quiet(config):
+    """No observation noise and no randomization: runs that tests can compare exactly."""
+    config.noise.enabled = False
+    for name in ("added_mass", "friction", "motor_strength", "com_bias", "scan_drift", "push"):
+        config.randomize[name].enabled = False
+    return config
+
+
+@pytest.fixture(scope="session")
+def stones_env():
+    """Stones-Everywhere on two 4 m tiles (levels 0 and 9), short episodes."""
+    import envs
+
+    config = envs.default_config("navigation")
+    config.terrain.update(levels=(0, 9), num_variants=1, tile_size=4.0)
+    config.task.episode_length = (1.0, 1.4)
+    config.task.target_distance = (0.5, 1.5)
+    return envs.make("navigation", config)
+
+
+@pytest.fixture(scope="session")
+def flat_env():
+    """One flat tile, no noise or randomization, 5 s episodes."""
+    import envs
+
+    config = _quiet(envs.default_config("navigation"))
+    config.terrain.update(name="flat", tile_size=4.0)
+    config.task.episode_length = (5.0, 5.0)
+    config.task.target_distance = (1.0, 1.0)
+    return envs.make("navigation", config)
+
+
+@pytest.fixture(scope="session")
+def flat_step(flat_env):
+    import jax
+
+    return jax.jit(flat_env.step)

@@ -64,8 +64,8 @@ def urdf_link_poses(joint_angles: dict[str, float]):
     return root, poses
 
 
-def test_mjcf_compiles_and_mjx_accepts_it(flat_model):
-    mjx.put_model(flat_model)
+def test_mjcf_compiles_and_mjx_accepts_it(platform_model):
+    mjx.put_model(platform_model)
     robot = mujoco.MjModel.from_xml_path(str(anymal_d.XML_PATH))
     assert robot.nu == anymal_d.NUM_JOINTS == 12
     names = [robot.joint(i).name for i in range(1, robot.njnt)]
@@ -119,12 +119,13 @@ def test_mirror_maps_are_involutions_and_map_the_default_pose():
     np.testing.assert_allclose(lo[fb], lo[haa], atol=1e-6)
 
 
-def test_stands_under_pd_on_flat_ground_in_mjx(flat_model):
-    """Two seconds at the default pose with kp 80, kd 2: no fall, no drift beyond a few cm."""
-    mx = mjx.put_model(flat_model)
-    data = mujoco.MjData(flat_model)
-    mujoco.mj_resetDataKeyframe(flat_model, data, 0)
-    dx = mjx.put_data(flat_model, data)
+def test_stands_under_pd_on_flat_ground_in_mjx(platform_model):
+    """Two seconds at the default pose with kp 80, kd 2 on the heightfield's spawn platform: no fall,
+    no drift beyond a few cm."""
+    mx = mjx.put_model(platform_model)
+    data = mujoco.MjData(platform_model)
+    mujoco.mj_resetDataKeyframe(platform_model, data, 0)
+    dx = mjx.put_data(platform_model, data)
     target = jnp.asarray(anymal_d.DEFAULT_JOINT_POS)
 
     def physics_step(dx, _):
@@ -133,7 +134,7 @@ def test_stands_under_pd_on_flat_ground_in_mjx(flat_model):
         dx = mjx.step(mx, dx.replace(ctrl=torque))
         return dx, dx.qpos[:3]
 
-    steps = int(round(2.0 / flat_model.opt.timestep))
+    steps = int(round(2.0 / platform_model.opt.timestep))
     _, trajectory = jax.jit(lambda d: jax.lax.scan(physics_step, d, None, length=steps))(dx)
     trajectory = np.asarray(trajectory)
     assert np.all(np.isfinite(trajectory))

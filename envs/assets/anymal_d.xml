@@ -4,7 +4,8 @@ ANYbotics anymal_d_simple_description URDF, BSD 3-Clause, with fixed links merge
 bodies; every body frame is parallel to the base at q = 0).
 
 Collision with the terrain (geom class "foot" and "knee"): the foot spheres where the URDF puts them and a
-sphere at each knee drive, all primitives that MJX collides with heightfields. The rest of the body
+sphere at each knee drive, all primitives that MJX collides with heightfields (envs/model.py switches
+the knees off by default: see its docstring). The rest of the body
 (base box, thighs, shanks) is represented by probe sites (class "probe", size = radius) that the
 environment tests against the terrain height under them: that is how the paper's thigh/shank collision
 penalty and the base/thigh termination are detected without the large heightfield sub-grids a box or a

@@ -1,0 +1,102 @@
+"""Throughput of the simulation: env-steps/s of the bare physics and of the full env step.
+
+    python bench.py [--envs 1024 4096 8192] [--steps 100] [--config configs/se.py] [--out FILE]
+
+(a) `physics`: `decimation` x `mjx.step` per env step, under the PD law holding the default pose,
+    vmapped over the batch: what one control step of simulation costs with nothing else.
+(b) `env`: the full `NavigationEnv.step` (PD physics, probes, observations with the height scan,
+    rewards, curriculum and auto-reset), zero actions.
+
+Both start from the env's reset states on the Stones-Everywhere grid and run `--steps` steps inside
+one `jax.lax.scan`; the time excludes compilation (one warm-up call first). Writes a JSON with the
+device, versions, date and numbers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import pathlib
+import time
+
+import jax
+import jax.numpy as jnp
+import mujoco
+from mujoco import mjx
+
+import envs
+from envs import anymal_d
+
+
+def _timed(fn, *args, repeats: int = 2) -> float:
+    """Seconds of one call of a compiled `fn`, the best of `repeats` after a warm-up call."""
+    jax.block_until_ready(fn(*args))
+    best = float("inf")
+    for _ in range(repeats):
+        start = time.perf_counter()
+        jax.block_until_ready(fn(*args))
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def bench_env(env, num_envs: int, steps: int, seed: int = 0) -> dict:
+    states = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(seed), num_envs))
+    c = env.config
+    target = jnp.asarray(anymal_d.DEFAULT_JOINT_POS)
+
+    def physics_step(data):
+        def substep(data, _):
+            torque = c.control.kp * (target - data.qpos[7:]) - c.control.kd * data.qvel[6:]
+            torque = jnp.clip(torque, -anymal_d.EFFORT_LIMIT, anymal_d.EFFORT_LIMIT)
+            return mjx.step(env.mjx_model, data.replace(ctrl=torque)), None
+        return jax.lax.scan(substep, data, None, length=c.sim.decimation)[0]
+
+    @jax.jit
+    def physics_rollout(data):
+        return jax.lax.scan(lambda d, _: (jax.vmap(physics_step)(d), None), data, None,
+                            length=steps)[0].qpos
+
+    zeros = jnp.zeros((num_envs, env.action_size))
+
+    @jax.jit
+    def env_rollout(state):
+        return jax.lax.scan(lambda s, _: (jax.vmap(env.step)(s, zeros), None), state, None,
+                            length=steps)[0].obs
+
+    physics_s = _timed(physics_rollout, states.pipeline_state)
+    env_s = _timed(env_rollout, states)
+    return {"num_envs": num_envs, "steps": steps,
+            "physics_steps_per_s": num_envs * steps / physics_s,
+            "env_steps_per_s": num_envs * steps / env_s,
+            "env_over_physics_time": env_s / physics_s}
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    parser.add_argument("--envs", type=int, nargs="+", default=[1024, 4096, 8192])
+    parser.add_argument("--steps", type=int, default=100)
+    parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("results/bench_env.json"))
+    args = parser.parse_args()
+    config = envs.default_config("navigation")
+    env = envs.make("navigation", config)
+    device = jax.devices()[0]
+    report = {
+        "date": datetime.date.today().isoformat(), "device": device.device_kind,
+        "platform": device.platform, "jax": jax.__version__, "mujoco": mujoco.__version__,
+        "terrain": f"{config.terrain.name} grid {env.grid.heights.shape}, "
+                   f"{config.terrain.resolution} m",
+        "sim": config.sim.to_dict(), "results": []}
+    print(f"{'envs':>7} {'physics steps/s':>16} {'env steps/s':>12} {'env/physics time':>17}")
+    for num_envs in args.envs:
+        row = bench_env(env, num_envs, args.steps)
+        report["results"].append(row)
+        print(f"{num_envs:>7} {row['physics_steps_per_s']:>16,.0f} {row['env_steps_per_s']:>12,.0f} "
+              f"{row['env_over_physics_time']:>17.3f}", flush=True)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(report, indent=2))
+    print(args.out)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,148 @@
+"""The navigation env: shapes, auto-reset and curriculum, task rewards, terminations, velocity variant."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import envs
+from envs import anymal_d, navigation, randomize
+
+
+@pytest.fixture(scope="module")
+def stones_batch(stones_env):
+    return jax.jit(jax.vmap(stones_env.reset)), jax.jit(jax.vmap(stones_env.step))
+
+
+def test_reset_and_step_shapes_no_nan_and_auto_reset(stones_env, stones_batch):
+    reset, step = stones_batch
+    state = reset(jax.random.split(jax.random.PRNGKey(0), 4))
+    assert state.obs.shape == (4, stones_env.observation_size) == (4, 450)
+    assert state.obs.dtype == jnp.float32
+    key = jax.random.PRNGKey(1)
+    ended = 0
+    for _ in range(150):  # episodes of 1-1.4 s: several auto-resets per env
+        key, k = jax.random.split(key)
+        previous = state
+        state = step(state, jax.random.uniform(k, (4, 12), minval=-1.0, maxval=1.0))
+        assert not bool(jnp.isnan(state.obs).any()) and not bool(jnp.isnan(state.reward).any())
+        done = np.asarray(state.done) > 0
+        if done.any():
+            ended += int(done.sum())
+            # The new episode starts at step 0 on its tile's spawn platform, with no last action.
+            assert np.all(np.asarray(state.info["step"])[done] == 0)
+            assert np.all(np.asarray(state.info["last_action"])[done] == 0)
+            np.testing.assert_array_less(np.asarray(state.metrics["episode_time"])[done], 1.41)
+        assert np.all(np.asarray(state.info["step"])[~done] ==
+                      np.asarray(previous.info["step"])[~done] + 1)
+    assert ended >= 4
+    hist = np.asarray(state.metrics["level_hist"])
+    assert hist.shape == (4, 2) and np.all(hist.sum(axis=1) == 1)
+
+
+def test_curriculum_state_moves_with_the_rule(stones_env, stones_batch):
+    """Zero actions never reach the target. With a random-action baseline no robot can match (ratio
+    10) a robot on band 1 stays there; with a baseline every robot matches (0) it is demoted."""
+    reset, step = stones_batch
+    state = jax.vmap(stones_env.reset_on_band)(jax.random.split(jax.random.PRNGKey(2), 4),
+                                               jnp.ones(4, jnp.int32))
+    state.info["random_baseline"] = jnp.full((4, 2), 10.0)
+    for i in range(80):
+        state = step(state, jnp.zeros((4, 12)))
+    assert np.all(np.asarray(state.info["band"]) == 1)
+    state.info["random_baseline"] = jnp.zeros((4, 2))
+    for i in range(80):
+        state = step(state, jnp.zeros((4, 12)))
+    assert np.all(np.asarray(state.info["band"]) == 0)
+
+
+def _stand_on_target(env, rng):
+    """A reset state whose target is where the robot stands, facing the target heading."""
+    state = env.reset(rng)
+    info = dict(state.info)
+    info["target_pos"] = state.pipeline_state.qpos[:2]
+    info["target_heading"] = navigation._yaw(state.pipeline_state.qpos[3:7])
+    return state.replace(info=info)
+
+
+def test_standing_at_the_target_collects_the_full_tracking_rewards(flat_env, flat_step):
+    state = _stand_on_target(flat_env, jax.random.PRNGKey(3))
+    steps = int(round(5.0 / flat_env.dt))
+    for _ in range(steps):
+        state = flat_step(state, jnp.zeros(12))
+    assert float(state.done) == 1.0 and float(state.metrics["fell"]) == 0.0
+    assert float(state.metrics["success"]) == 1.0
+    # Weights 10 and 5: the masked rewards integrate to the weight at zero error.
+    assert float(state.metrics["sum/position_tracking"]) == pytest.approx(10.0, rel=2e-3)
+    assert float(state.metrics["sum/heading_tracking"]) == pytest.approx(5.0, rel=2e-3)
+    assert float(state.metrics["sum/termination"]) == 0.0
+
+
+def test_a_fall_is_penalised_once(flat_env, flat_step):
+    state = flat_env.reset(jax.random.PRNGKey(4))
+    data = state.pipeline_state
+    state = state.replace(pipeline_state=data.replace(qpos=data.qpos.at[2].set(0.12)))  # base on the floor
+    state = flat_step(state, jnp.zeros(12))
+    assert float(state.done) == 1.0 and float(state.metrics["fell"]) == 1.0
+    assert float(state.metrics["sum/termination"]) == pytest.approx(-200 * flat_env.dt)
+    assert int(state.info["step"]) == 0  # auto-reset into a fresh episode
+    for _ in range(3):
+        state = flat_step(state, jnp.zeros(12))
+        assert float(state.metrics["sum/termination"]) == 0.0
+
+
+def test_move_in_direction_follows_the_training_iteration(flat_env, flat_step):
+    state = flat_env.reset(jax.random.PRNGKey(5))
+    data = state.pipeline_state
+    toward = state.info["target_pos"] - data.qpos[:2]
+    moving = data.replace(qvel=data.qvel.at[:2].set(toward / jnp.linalg.norm(toward)))
+    early = flat_step(state.replace(pipeline_state=moving), jnp.zeros(12))
+    assert float(early.metrics["sum/move_in_direction"]) > 0.5 * flat_env.dt
+    info = dict(state.info, iteration=jnp.array(150))
+    late = flat_step(state.replace(pipeline_state=moving, info=info), jnp.zeros(12))
+    assert float(late.metrics["sum/move_in_direction"]) == 0.0
+
+
+def test_randomization_ranges_and_switches():
+    config = randomize.default_config()
+    params = randomize.sample(jax.random.PRNGKey(0), config, 1.0)
+    assert -5 <= float(params.added_mass) <= 5 and 0.5 <= float(params.friction) <= 1.25
+    assert np.all(np.abs(np.asarray(params.com_bias)) == 0)  # off by default (on for BB)
+    config.com_bias.enabled = True
+    config.scan_drift.enabled = True
+    params = randomize.sample(jax.random.PRNGKey(0), config, 1.0)
+    assert -0.15 <= float(params.com_bias[0]) <= 0.15 and -0.1 <= float(params.com_bias[2]) <= 0.2
+    assert 0 < float(jnp.max(jnp.abs(params.scan_drift))) <= 0.05
+    for name in ("added_mass", "friction", "motor_strength", "com_bias", "scan_drift"):
+        config[name].enabled = False
+    params = randomize.sample(jax.random.PRNGKey(0), config, 0.8)
+    assert float(params.friction) == pytest.approx(0.8) and float(params.added_mass) == 0.0
+    assert np.all(np.asarray(params.motor_strength) == 1.0)
+
+
+def test_bad_configs_name_the_problem():
+    config = envs.default_config("navigation")
+    config.terrain.update(name="flat", tile_size=2.0)
+    config.rewards.positon_tracking = dict(weight=1.0)
+    with pytest.raises(ValueError, match="positon_tracking"):
+        envs.make("navigation", config)
+    config = envs.default_config("navigation")
+    config.curriculum.mode = "easy"
+    with pytest.raises(ValueError, match="curriculum.mode 'easy'"):
+        envs.make("navigation", config)
+    with pytest.raises(ValueError, match="unknown env 'walk'"):
+        envs.make("walk", config)
+
+
+def test_velocity_variant_tracks_a_command():
+    config = envs.default_config("velocity")
+    config.terrain.update(name="flat", tile_size=4.0)
+    env = envs.make("velocity", config)
+    assert env.observation_size == 448
+    state = env.reset(jax.random.PRNGKey(0))
+    command = np.asarray(state.obs[-3:])
+    assert command[0] == pytest.approx(0.8, abs=0.11)  # 0.8 m/s forward, up to the obs noise
+    state = jax.jit(env.step)(state, jnp.zeros(12))
+    assert "sum/tracking_lin_vel" in state.metrics and not bool(jnp.isnan(state.obs).any())

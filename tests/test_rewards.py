@@ -1,0 +1,102 @@
+"""Each reward term of the paper's table against a hand-computed value."""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from envs import anymal_d, rewards
+
+DT = 0.02
+
+
+def _inputs(**overrides):
+    base = dict(
+        time=jnp.array(5.5), episode_length=jnp.array(6.0), distance=jnp.array(0.5),
+        heading_error=jnp.array(0.3), to_target=jnp.array([1.0, 0.0]),
+        lin_vel=jnp.array([0.6, 0.8, 0.0]), ang_vel=jnp.array([0.1, -0.2, 0.3]),
+        base_lin_acc=jnp.array([1.0, 2.0, 2.0]), base_ang_acc=jnp.array([10.0, 0.0, 0.0]),
+        feet_acc=jnp.array([[3.0, 4.0, 0.0]] * 4), joint_vel=jnp.full(12, 7.0),
+        action=jnp.full(12, 0.5), last_action=jnp.full(12, 0.2), torque=jnp.full(12, 10.0),
+        desired_torque=jnp.array([90.0, -100.0] + [0.0] * 10),
+        feet_force=jnp.array([800.0, 1500.0, 100.0, 700.0]), collisions=jnp.array(2.0),
+        terminated=jnp.array(1.0), base_height=jnp.array(0.5), gravity=jnp.array([0.1, 0.2, -0.97]),
+        iteration=jnp.array(10))
+    base.update(overrides)
+    return rewards.RewardInputs(**base)
+
+
+def _value(name, x, config=None):
+    config = config or rewards.default_config()
+    return float(rewards.compute(x, config, DT)[name])
+
+
+def test_masks():
+    x = _inputs()
+    assert float(rewards.duration_mask(x, 2.0)) == pytest.approx(0.5)  # inside the last 2 s
+    assert float(rewards.duration_mask(x, 0.4)) == 0.0
+    assert float(rewards.position_mask(x, 1.0)) == 1.0 and float(rewards.position_mask(x, 0.4)) == 0
+    assert float(rewards.heading_mask(x, 0.5)) == 1.0 and float(rewards.heading_mask(x, 0.2)) == 0
+
+
+def test_tracking_terms():
+    x = _inputs()
+    assert _value("position_tracking", x) == pytest.approx(10 * DT * 0.5 / (1 + 0.25))
+    assert _value("heading_tracking", x) == pytest.approx(5 * DT * (1 / 4) / (1 + 0.09))
+    far = _inputs(distance=jnp.array(2.5))
+    assert _value("heading_tracking", far) == 0.0  # outside delta_p(2)
+    early = _inputs(time=jnp.array(1.0))
+    assert _value("position_tracking", early) == 0.0 and _value("heading_tracking", early) == 0.0
+
+
+def test_penalties():
+    x = _inputs()
+    expected = {
+        "termination": -200 * 1.0,
+        "collision": -1 * 2.0,
+        "joint_velocity": -0.001 * 12 * 49.0,
+        "joint_velocity_limit": -1 * 12 * (7.0 - 0.9 * anymal_d.VELOCITY_LIMIT),
+        "base_acceleration": -0.001 * (1 + 4 + 4 + 0.02 * 100),
+        "feet_acceleration": -0.0005 * 4 * 5.0,
+        "action_rate": -0.01 * 12 * 0.09,
+        "torque": -0.00001 * 12 * 100.0,
+        "torque_limit": -0.2 * (10.0 + 20.0),
+        "contact_force": -0.000025 * (100.0 ** 2 + 700.0 ** 2),
+    }
+    for name, value in expected.items():
+        assert _value(name, x) == pytest.approx(DT * value, rel=1e-5), name
+
+
+def test_exploration_and_target_terms():
+    slow_far = _inputs(lin_vel=jnp.array([0.1, 0.0, 0.0]), distance=jnp.array(3.0))
+    assert _value("dont_wait", slow_far) == pytest.approx(-1 * DT)
+    assert _value("dont_wait", _inputs(lin_vel=jnp.array([0.1, 0.0, 0.0]))) == 0.0  # within 1 m
+    assert _value("dont_wait", _inputs(distance=jnp.array(3.0))) == 0.0  # moving at 1 m/s
+    # cos of the angle between (0.6, 0.8) and (1, 0) is 0.6; off after 150 iterations.
+    assert _value("move_in_direction", _inputs()) == pytest.approx(DT * 0.6, rel=1e-5)
+    assert _value("move_in_direction", _inputs(iteration=jnp.array(150))) == 0.0
+    at_target = _inputs(distance=jnp.array(0.1), heading_error=jnp.array(0.2))
+    speed, turn = 1.0, float(np.linalg.norm([0.1, -0.2, 0.3]))
+    assert _value("stand_still", at_target) == pytest.approx(-DT * (2.5 * speed + turn), rel=1e-5)
+    assert _value("stand_still", _inputs()) == 0.0  # 0.5 m away: outside delta_p(0.25)
+
+
+def test_terrain_specific_terms_follow_their_overrides():
+    config = rewards.default_config()
+    assert "aggressive_motion" not in rewards.compute(_inputs(), config, DT)  # weight 0 by default
+    config.aggressive_motion.weight = -5.0
+    config.stand_pose.weight = -5.0
+    fast = _inputs(lin_vel=jnp.array([1.2, 1.6, 0.0]))  # |v_H| = 2
+    assert _value("aggressive_motion", fast, config) == pytest.approx(-5 * DT * 1.0)
+    assert _value("aggressive_motion", _inputs(), config) == 0.0  # |v_H| = 1
+    at_target = _inputs(distance=jnp.array(0.1), heading_error=jnp.array(0.2))
+    pose = abs(0.5 - 0.6) + 0.01 + 0.04
+    assert _value("stand_pose", at_target, config) == pytest.approx(-5 * DT * pose, rel=1e-5)
+
+
+def test_unknown_terms_are_rejected():
+    config = rewards.default_config()
+    config.positon_tracking = dict(weight=1.0)
+    with pytest.raises(ValueError, match="positon_tracking"):
+        rewards.compute(_inputs(), config, DT)
