@@ -1,0 +1,1 @@
+"""PPO with RND curiosity and symmetry augmentation, on Brax's PPO building blocks."""

@@ -1,0 +1,73 @@
+"""Orbax checkpoints of the whole training state, with the config they were trained with.
+
+A checkpoint directory holds numbered steps (`<workdir>/checkpoints/<iteration>/`), each with the
+`TrainingState` pytree and a JSON `meta` item: the config, the observation and action sizes and the
+network sizes, so that a restore can say what differs before it touches any array. Orbax writes each
+step to a temporary directory and renames it when complete, so an interrupted save never leaves a
+step that looks finished; older steps stay (`max_to_keep`).
+"""
+
+from __future__ import annotations
+
+import json
+import pathlib
+
+import jax
+import numpy as np
+import orbax.checkpoint as ocp
+from ml_collections import config_dict
+
+SHAPE_KEYS = ("observation_size", "action_size", "policy_hidden_sizes", "value_hidden_sizes")
+
+
+def meta_of(config: config_dict.ConfigDict, observation_size: int, action_size: int) -> dict:
+    return {"config": json.loads(config.to_json()), "observation_size": int(observation_size),
+            "action_size": int(action_size),
+            "policy_hidden_sizes": list(config.ppo.policy_hidden_sizes),
+            "value_hidden_sizes": list(config.ppo.value_hidden_sizes)}
+
+
+def manager(directory: str | pathlib.Path, max_to_keep: int = 3) -> ocp.CheckpointManager:
+    directory = pathlib.Path(directory).absolute()
+    return ocp.CheckpointManager(
+        directory, options=ocp.CheckpointManagerOptions(max_to_keep=max_to_keep, create=True),
+        item_names=("state", "meta"))
+
+
+def save(mngr: ocp.CheckpointManager, step: int, state, meta: dict, wait: bool = False) -> None:
+    mngr.save(step, args=ocp.args.Composite(state=ocp.args.StandardSave(state),
+                                            meta=ocp.args.JsonSave(meta)))
+    if wait:
+        mngr.wait_until_finished()
+
+
+def read_meta(directory: str | pathlib.Path, step: int | None = None) -> tuple[int, dict]:
+    """(step, meta) of the latest (or given) step under `directory`; clear errors if none."""
+    directory = pathlib.Path(directory)
+    if not directory.exists():
+        raise FileNotFoundError(f"no checkpoint directory {directory}")
+    mngr = manager(directory)
+    step = mngr.latest_step() if step is None else step
+    if step is None:
+        raise FileNotFoundError(f"no finished checkpoint in {directory}")
+    meta = mngr.restore(step, args=ocp.args.Composite(meta=ocp.args.JsonRestore()))["meta"]
+    return step, meta
+
+
+def check_compatible(meta: dict, expected: dict, source: str) -> None:
+    """Raises ValueError naming every shape-relevant difference between a checkpoint and a config."""
+    problems = [f"{key}: checkpoint has {meta.get(key)}, config needs {expected[key]}"
+                for key in SHAPE_KEYS if list(np.atleast_1d(meta.get(key))) !=
+                list(np.atleast_1d(expected[key]))]
+    if problems:
+        raise ValueError(f"checkpoint {source} does not fit this config:\n  " + "\n  ".join(problems))
+
+
+def restore(directory: str | pathlib.Path, template, step: int | None = None):
+    """(step, state, meta): the state restored into the structure and shapes of `template`."""
+    step, meta = read_meta(directory, step)
+    mngr = manager(directory)
+    abstract = jax.tree_util.tree_map(ocp.utils.to_shape_dtype_struct, template)
+    restored = mngr.restore(step, args=ocp.args.Composite(state=ocp.args.StandardRestore(abstract),
+                                                          meta=ocp.args.JsonRestore()))
+    return step, restored["state"], meta

@@ -1,0 +1,29 @@
+"""Actor and critic: Brax's PPO networks with the paper's sizes, Gaussian actions with a learned std."""
+
+from __future__ import annotations
+
+from brax.training.acme import running_statistics
+from brax.training.agents.ppo import networks as ppo_networks
+from flax import linen
+from ml_collections import config_dict
+
+ACTIVATIONS = {"elu": linen.elu, "relu": linen.relu, "swish": linen.swish, "tanh": linen.tanh}
+
+
+def make_ppo_networks(observation_size: int, action_size: int,
+                      config: config_dict.ConfigDict) -> ppo_networks.PPONetworks:
+    """MLP actor and critic on normalized, flattened observations.
+
+    The actor outputs the mean of a Gaussian (no tanh squashing, as rsl_rl) and a state-independent
+    standard deviation per action (`noise_std_type="scalar"`, initialised at `init_noise_std`).
+    """
+    if config.activation not in ACTIVATIONS:
+        raise ValueError(f"unknown activation {config.activation!r}; expected one of "
+                         f"{sorted(ACTIVATIONS)}")
+    return ppo_networks.make_ppo_networks(
+        observation_size, action_size,
+        preprocess_observations_fn=running_statistics.normalize,
+        policy_hidden_layer_sizes=tuple(config.policy_hidden_sizes),
+        value_hidden_layer_sizes=tuple(config.value_hidden_sizes),
+        activation=ACTIVATIONS[config.activation], distribution_type="normal",
+        noise_std_type="scalar", init_noise_std=config.init_noise_std)

@@ -1,0 +1,261 @@
+"""PPO with RND curiosity and symmetry-augmented minibatches; one jitted function per iteration.
+
+An iteration (`Trainer.iteration`, jitted whole):
+  1. roll the batched env out for `unroll_length` steps with the current policy (`jax.lax.scan`);
+  2. add the intrinsic reward `rnd.reward_weight * dt * RND error(s, a)` to the env's reward;
+  3. update the observation normalizer (Brax's running statistics) with the rollout;
+  4. values of every step and of the last observation; GAE advantages and returns (Brax's
+     `compute_gae`; a finite-horizon time-out is terminal, the observation holds the time left);
+  5. `num_epochs` passes over the rollout in `num_minibatches` shuffled minibatches (`jax.lax.scan`),
+     each augmented 4x by the env's mirrors, one Adam step on PPO loss + `rnd.loss_weight` x RND
+     predictor loss; the learning rate adapts to the policy's KL (rsl_rl's rule) or stays fixed.
+
+The trainer knows nothing about robots: it uses `env.reset/step`, `env.mirror_observation/action`,
+and `env.dt` (to express the intrinsic reward as a rate, like the env's reward terms).
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import Any
+
+import flax
+import jax
+import jax.numpy as jnp
+import optax
+from brax.training.acme import running_statistics
+from brax.training.agents.ppo import losses as brax_losses
+from ml_collections import config_dict
+
+from agents import augment, losses, networks, rnd
+
+EPISODE_METRICS_PREFIX = "sum/"
+EPISODE_METRICS = ("success", "distance", "distance_ratio", "episode_time", "fell")
+
+
+def default_config() -> config_dict.ConfigDict:
+    """The paper's learning settings (Table III) and rsl_rl's PPO defaults where the paper is silent."""
+    return config_dict.ConfigDict(dict(
+        ppo=dict(num_envs=4096, unroll_length=48, num_epochs=5, num_minibatches=4,
+                 learning_rate=1e-3, schedule="adaptive", desired_kl=0.01, clip_epsilon=0.2,
+                 value_clip=True, value_loss_coef=1.0, entropy_coef=0.005, discount=0.99,
+                 gae_lambda=0.95, max_grad_norm=1.0, normalize_advantage=True,
+                 policy_hidden_sizes=(512, 256, 128), value_hidden_sizes=(512, 256, 128),
+                 activation="elu", init_noise_std=1.0),
+        rnd=dict(enabled=True, predictor_hidden_sizes=(128, 128), target_hidden_sizes=(256, 256),
+                 output_size=16, reward_weight=1.0, loss_weight=1.0),
+        augment=dict(enabled=True, mirrors=augment.MIRRORS),
+    ))
+
+
+@flax.struct.dataclass
+class TrainingState:
+    """Everything an iteration updates; saved whole in checkpoints."""
+
+    policy_params: Any
+    value_params: Any
+    rnd_predictor_params: Any
+    rnd_target_params: Any
+    normalizer: running_statistics.RunningStatisticsState
+    optimizer_state: Any
+    learning_rate: jax.Array
+    iteration: jax.Array
+    env_steps: jax.Array
+
+
+def gae(rewards, values, done, bootstrap_value, *, gae_lambda: float, discount: float):
+    """(lambda-returns, GAE advantages), both [T, B], from [T, B] rewards, values and done flags.
+
+    Brax's `compute_gae` gives the lambda-returns; its second output is a TD-style advantage
+    (r + gamma v_{t+1} - V_t), so the GAE advantage is taken as lambda-return minus value, as
+    rsl_rl's PPO does. Episodes that end (`done`) are not bootstrapped.
+    """
+    returns, _ = brax_losses.compute_gae(
+        truncation=jnp.zeros_like(rewards), termination=done, rewards=rewards, values=values,
+        bootstrap_value=bootstrap_value, lambda_=gae_lambda, discount=discount)
+    return returns, returns - values
+
+
+class Trainer:
+    """Builds the networks, the optimizer and the jitted iteration for one env and config."""
+
+    def __init__(self, env, config: config_dict.ConfigDict):
+        self.env = env
+        self.config = config
+        p = config.ppo
+        if p.schedule not in ("adaptive", "fixed"):
+            raise ValueError(f"ppo.schedule must be 'adaptive' or 'fixed', got {p.schedule!r}")
+        batch = p.num_envs * p.unroll_length
+        if batch % p.num_minibatches:
+            raise ValueError(f"num_envs * unroll_length = {batch} is not divisible by "
+                             f"num_minibatches = {p.num_minibatches}")
+        unknown = set(config.augment.mirrors) - set(augment.MIRRORS)
+        if unknown:
+            raise ValueError(f"unknown mirrors {sorted(unknown)}; expected some of {augment.MIRRORS}")
+        self.networks = networks.make_ppo_networks(env.observation_size, env.action_size, p)
+        self.rnd = rnd.RND(env.observation_size, env.action_size, config.rnd.predictor_hidden_sizes,
+                           config.rnd.target_hidden_sizes, config.rnd.output_size)
+        self.optimizer = optax.chain(
+            optax.clip_by_global_norm(p.max_grad_norm),
+            optax.inject_hyperparams(optax.adam)(learning_rate=p.learning_rate))
+        self._reset = jax.vmap(env.reset)
+        self._step = jax.vmap(env.step)
+        self.iteration = jax.jit(self._iteration)
+
+    # --- state --------------------------------------------------------------------------------
+    def init(self, rng: jax.Array) -> TrainingState:
+        policy_key, value_key, rnd_key = jax.random.split(rng, 3)
+        policy = self.networks.policy_network.init(policy_key)
+        value = self.networks.value_network.init(value_key)
+        predictor, target = self.rnd.init(rnd_key)
+        normalizer = running_statistics.init_state(
+            jax.ShapeDtypeStruct((self.env.observation_size,), jnp.float32))
+        return TrainingState(
+            policy_params=policy, value_params=value, rnd_predictor_params=predictor,
+            rnd_target_params=target, normalizer=normalizer,
+            optimizer_state=self.optimizer.init((policy, value, predictor)),
+            learning_rate=jnp.asarray(self.config.ppo.learning_rate, jnp.float32),
+            iteration=jnp.zeros((), jnp.int32), env_steps=jnp.zeros((), jnp.int32))
+
+    def reset_envs(self, rng: jax.Array):
+        return jax.jit(self._reset)(jax.random.split(rng, self.config.ppo.num_envs))
+
+    # --- acting -------------------------------------------------------------------------------
+    def policy(self, state: TrainingState, deterministic: bool = True):
+        """obs [..., O], rng -> action [..., A] (the Gaussian's mean when deterministic)."""
+        dist = self.networks.parametric_action_distribution
+
+        def act(obs, rng):
+            logits = self.networks.policy_network.apply(state.normalizer, state.policy_params, obs)
+            if deterministic:
+                return dist.mode(logits)
+            return dist.sample(logits, rng)
+        return act
+
+    def _rollout(self, state: TrainingState, env_state, rng):
+        dist = self.networks.parametric_action_distribution
+        info = dict(env_state.info)
+        info["iteration"] = jnp.full_like(info["iteration"], state.iteration)
+        env_state = env_state.replace(info=info)
+
+        def one_step(env_state, key):
+            logits = self.networks.policy_network.apply(state.normalizer, state.policy_params,
+                                                        env_state.obs)
+            action = dist.sample_no_postprocessing(logits, key)
+            next_state = self._step(env_state, dist.postprocess(action))
+            record = dict(obs=env_state.obs, action=action, old_log_prob=dist.log_prob(logits, action),
+                          old_loc=logits[0], old_scale=logits[1], reward=next_state.reward,
+                          done=next_state.done, metrics=next_state.metrics)
+            return next_state, record
+
+        keys = jax.random.split(rng, self.config.ppo.unroll_length)
+        return jax.lax.scan(one_step, env_state, keys)
+
+    # --- learning -----------------------------------------------------------------------------
+    def _loss(self, params, state, batch, rng):
+        policy, value, predictor = params
+        p = self.config.ppo
+        total, parts = losses.ppo_loss(
+            policy, value, state.normalizer, batch, rng, self.networks,
+            clip_epsilon=p.clip_epsilon, value_clip=p.value_clip,
+            value_loss_coef=p.value_loss_coef, entropy_coef=p.entropy_coef)
+        if self.config.rnd.enabled:
+            rnd_loss = self.rnd.loss(predictor, state.rnd_target_params, state.normalizer,
+                                     batch["obs"], batch["action"])
+            total = total + self.config.rnd.loss_weight * rnd_loss
+            parts["rnd_loss"] = rnd_loss
+        return total, parts
+
+    def _minibatch_step(self, state: TrainingState, minibatch, rng):
+        p = self.config.ppo
+        if self.config.augment.enabled:
+            fields = {k: minibatch[k] for k in ("obs", "action", "old_log_prob", "advantage",
+                                                "target_value", "old_value")}
+            batch = augment.augment(fields, self.env.mirror_observation, self.env.mirror_action,
+                                    tuple(self.config.augment.mirrors))
+        else:
+            batch = minibatch
+        params = (state.policy_params, state.value_params, state.rnd_predictor_params)
+        (_, parts), grads = jax.value_and_grad(self._loss, has_aux=True)(params, state, batch, rng)
+        clip_state, adam_state = state.optimizer_state
+        adam_state = adam_state._replace(
+            hyperparams=dict(adam_state.hyperparams, learning_rate=state.learning_rate))
+        optimizer_state = (clip_state, adam_state)
+        updates, optimizer_state = self.optimizer.update(grads, optimizer_state, params)
+        policy, value, predictor = optax.apply_updates(params, updates)
+
+        logits = self.networks.policy_network.apply(state.normalizer, policy, minibatch["obs"])
+        kl = jnp.mean(losses.gaussian_kl(minibatch["old_loc"], minibatch["old_scale"], *logits))
+        learning_rate = state.learning_rate
+        if p.schedule == "adaptive":
+            learning_rate = jnp.where(kl > 2 * p.desired_kl, learning_rate / 1.5, learning_rate)
+            learning_rate = jnp.where(kl < p.desired_kl / 2, learning_rate * 1.5, learning_rate)
+            learning_rate = jnp.clip(learning_rate, 1e-5, 1e-2)
+        parts["kl"] = kl
+        return state.replace(policy_params=policy, value_params=value,
+                             rnd_predictor_params=predictor, optimizer_state=optimizer_state,
+                             learning_rate=learning_rate), parts
+
+    def _iteration(self, state: TrainingState, env_state, rng):
+        p = self.config.ppo
+        rollout_key, epochs_key = jax.random.split(rng)
+        env_state, data = self._rollout(state, env_state, rollout_key)
+
+        intrinsic = jnp.zeros_like(data["reward"])
+        if self.config.rnd.enabled:
+            intrinsic = self.config.rnd.reward_weight * self.env.dt * self.rnd.error(
+                state.rnd_predictor_params, state.rnd_target_params, state.normalizer,
+                data["obs"], data["action"])
+        rewards = data["reward"] + intrinsic
+
+        normalizer = running_statistics.update(state.normalizer, data["obs"])
+        state = state.replace(normalizer=normalizer)
+        values = self.networks.value_network.apply(normalizer, state.value_params, data["obs"])
+        bootstrap = self.networks.value_network.apply(normalizer, state.value_params, env_state.obs)
+        target_value, advantage = gae(rewards, values, data["done"], bootstrap,
+                                      gae_lambda=p.gae_lambda, discount=p.discount)
+        if p.normalize_advantage:
+            advantage = (advantage - advantage.mean()) / (advantage.std() + 1e-8)
+
+        samples = dict(obs=data["obs"], action=data["action"], old_log_prob=data["old_log_prob"],
+                       old_loc=data["old_loc"], old_scale=data["old_scale"], advantage=advantage,
+                       target_value=target_value, old_value=values)
+        samples = jax.tree_util.tree_map(lambda x: x.reshape((-1,) + x.shape[2:]), samples)
+        n = p.num_envs * p.unroll_length
+
+        def epoch(state, key):
+            permutation_key, loss_key = jax.random.split(key)
+            order = jax.random.permutation(permutation_key, n)
+            minibatches = jax.tree_util.tree_map(
+                lambda x: x[order].reshape((p.num_minibatches, -1) + x.shape[1:]), samples)
+            return jax.lax.scan(
+                lambda s, mb_key: self._minibatch_step(s, mb_key[0], mb_key[1]), state,
+                (minibatches, jax.random.split(loss_key, p.num_minibatches)))
+
+        state, parts = jax.lax.scan(epoch, state, jax.random.split(epochs_key, p.num_epochs))
+        state = state.replace(iteration=state.iteration + 1, env_steps=state.env_steps + n)
+        metrics = {f"loss/{k}": jnp.mean(v) for k, v in parts.items()}
+        metrics.update(self._rollout_metrics(data, intrinsic))
+        metrics["learning_rate"] = state.learning_rate
+        metrics["action_std"] = jnp.mean(data["old_scale"])
+        return state, env_state, metrics
+
+    def _rollout_metrics(self, data, intrinsic) -> dict:
+        done = data["done"]
+        episodes = jnp.sum(done)
+        per_episode = lambda x: jnp.sum(x * done) / jnp.maximum(episodes, 1.0)
+        out = {"reward/extrinsic_per_step": jnp.mean(data["reward"]),
+               "reward/intrinsic_per_step": jnp.mean(intrinsic), "episodes": episodes}
+        for name, value in data["metrics"].items():
+            if name.startswith(EPISODE_METRICS_PREFIX):
+                out["episode/" + name[len(EPISODE_METRICS_PREFIX):]] = per_episode(value)
+            elif name in EPISODE_METRICS:
+                out["episode/" + name] = per_episode(value)
+        term_sums = [v for k, v in data["metrics"].items() if k.startswith(EPISODE_METRICS_PREFIX)]
+        if term_sums:
+            out["episode/return"] = per_episode(sum(term_sums))
+        if "level" in data["metrics"]:
+            out["level/mean"] = jnp.mean(data["metrics"]["level"][-1])
+            out["level/max"] = jnp.max(data["metrics"]["level"][-1])
+            out["level/histogram"] = jnp.mean(data["metrics"]["level_hist"][-1], axis=0)
+        return out

@@ -1,0 +1,196 @@
+"""The training run: build, calibrate or resume, iterate, log, checkpoint.
+
+Used by `run_generalist.py` and `run_specialist.py`. A run lives in one workdir:
+  checkpoints/<iteration>/   orbax steps (training state, curriculum state, config and shapes)
+  metrics.jsonl              one JSON line of metrics per iteration
+  tb/                        TensorBoard events
+Restarting with the same workdir resumes from its latest checkpoint; Ctrl-C saves one and stops.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import pathlib
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from absl import logging as absl_logging
+from ml_collections import config_dict
+
+import envs
+from agents import checkpoint
+from agents.ppo import Trainer
+from envs import curriculum
+
+
+def _curriculum_state(env_state) -> dict:
+    return {"band": env_state.info["band"], "random_baseline": env_state.info["random_baseline"][0]}
+
+
+def _start_envs(trainer: Trainer, rng, saved: dict | None):
+    """Fresh envs, on the saved bands (resume) or the initial ones; with the saved baseline."""
+    env = trainer.env
+    num_envs = trainer.config.ppo.num_envs
+    keys = jax.random.split(rng, num_envs)
+    if saved is None:
+        return trainer.reset_envs(rng)
+    bands = jnp.asarray(saved["band"])
+    if bands.shape != (num_envs,):  # another env count: draw bands from the saved histogram
+        bands = jax.random.choice(rng, bands, (num_envs,))
+    state = jax.jit(jax.vmap(env.reset_on_band))(keys, bands.astype(jnp.int32))
+    return _with_baseline(state, saved["random_baseline"])
+
+
+def _with_baseline(env_state, baseline):
+    info = dict(env_state.info)
+    info["random_baseline"] = jnp.broadcast_to(jnp.asarray(baseline), info["random_baseline"].shape)
+    return env_state.replace(info=info)
+
+
+def _format_eta(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return "?"
+    minutes = int(seconds // 60)
+    return f"{minutes // 60}h{minutes % 60:02d}m" if minutes >= 60 else f"{minutes}m{int(seconds % 60):02d}s"
+
+
+def _scalars(metrics: dict) -> dict:
+    out = {}
+    for key, value in metrics.items():
+        value = np.asarray(value)
+        if value.ndim == 0:
+            out[key] = float(value)
+        else:
+            out[key] = [float(v) for v in value.ravel()]
+    return out
+
+
+def initial_state_from(init: str, trainer: Trainer, state, meta_expected: dict):
+    """The generalist's actor, critic, observation normalizer and RND networks in a fresh state.
+
+    Kept: policy, value, normalizer (the specialist starts from the generalist's behaviour and
+    values, seen through the same normalization) and both RND networks (the predictor already
+    knows the generalist's familiar state-action pairs, so curiosity points at what the new terrain
+    adds). Reset: the optimizer moments, learning rate and counters (a new objective; the
+    adaptive rate finds its own level within a few iterations).
+    """
+    step, meta = checkpoint.read_meta(init)
+    checkpoint.check_compatible(meta, meta_expected, init)
+    saved = _saved_template(state, trainer, meta)
+    _, restored, _ = checkpoint.restore(init, saved, step)
+    s = restored["training"]
+    return state.replace(policy_params=s.policy_params, value_params=s.value_params,
+                         normalizer=s.normalizer, rnd_predictor_params=s.rnd_predictor_params,
+                         rnd_target_params=s.rnd_target_params), step
+
+
+def _saved_template(state, trainer: Trainer, meta: dict | None = None) -> dict:
+    num_envs = trainer.config.ppo.num_envs
+    num_bands = trainer.env.num_bands
+    if meta is not None:  # the saved run's own env count and bands
+        num_envs = meta["config"]["ppo"]["num_envs"]
+        num_bands = len(meta["config"]["env"]["terrain"]["levels"])
+        if meta["config"]["env"]["terrain"]["name"] == "flat":
+            num_bands = 1
+    return {"training": state,
+            "curriculum": {"band": jnp.zeros(num_envs, jnp.int32),
+                           "random_baseline": jnp.zeros(num_bands)}}
+
+
+def run(config: config_dict.ConfigDict, workdir: str | pathlib.Path, init: str | None = None,
+        log=print) -> dict:
+    """Trains `config` in `workdir` (resuming if it holds checkpoints); returns the last metrics."""
+    absl_logging.set_verbosity(absl_logging.WARNING)  # orbax logs every save step at INFO
+    workdir = pathlib.Path(workdir)
+    workdir.mkdir(parents=True, exist_ok=True)
+    env = envs.make(config.env_name, config.env)
+    trainer = Trainer(env, config)
+    meta = checkpoint.meta_of(config, env.observation_size, env.action_size)
+    ckpt_dir = workdir / "checkpoints"
+    mngr = checkpoint.manager(ckpt_dir, config.run.max_checkpoints)
+    rng = jax.random.PRNGKey(config.run.seed)
+    init_key, env_key, calibration_key, rng = jax.random.split(rng, 4)
+    state = trainer.init(init_key)
+
+    if mngr.latest_step() is not None:
+        step, saved_meta = checkpoint.read_meta(ckpt_dir)
+        checkpoint.check_compatible(saved_meta, meta, str(ckpt_dir))
+        _, restored, _ = checkpoint.restore(ckpt_dir, _saved_template(state, trainer, saved_meta),
+                                            step)
+        state = restored["training"]
+        env_state = _start_envs(trainer, env_key, restored["curriculum"])
+        rng = jax.random.fold_in(rng, int(state.iteration))
+        log(f"resumed {ckpt_dir} at iteration {int(state.iteration)}")
+    else:
+        if init is not None:
+            state, init_step = initial_state_from(init, trainer, state, meta)
+            log(f"initialised actor, critic, normalizer and RND from {init} (iteration {init_step})")
+        env_state = trainer.reset_envs(env_key)
+        if config.env.curriculum.mode == "relaxed":
+            start = time.time()
+            baseline = jax.jit(curriculum.measure_random_baseline, static_argnums=(0, 1))(
+                env, config.run.calibration_envs, calibration_key)
+            env_state = _with_baseline(env_state, baseline)
+            log(f"random-action baseline per band (remaining distance ratio): "
+                f"{np.round(np.asarray(baseline), 3).tolist()} ({time.time() - start:.0f} s)")
+
+    writer = _tensorboard(workdir)
+    metrics_file = open(workdir / "metrics.jsonl", "a")
+    total = config.run.num_iterations
+    start_iteration = int(state.iteration)
+    started = time.time()
+    metrics = {}
+    try:
+        for iteration in range(start_iteration, total):
+            iteration_key = jax.random.fold_in(rng, iteration)
+            t0 = time.time()
+            state, env_state, metrics = trainer.iteration(state, env_state, iteration_key)
+            metrics = _scalars(jax.device_get(metrics))
+            seconds = time.time() - t0
+            metrics.update(iteration=iteration + 1, env_steps=int(state.env_steps),
+                           steps_per_second=config.ppo.num_envs * config.ppo.unroll_length / seconds,
+                           wall_time=time.time() - started)
+            metrics_file.write(json.dumps(metrics) + "\n")
+            metrics_file.flush()
+            if writer is not None:
+                for key, value in metrics.items():
+                    if isinstance(value, float):
+                        writer.add_scalar(key, value, iteration + 1)
+            done = iteration + 1 - start_iteration
+            eta = (time.time() - started) / done * (total - iteration - 1)
+            log(f"it {iteration + 1}/{total} | steps {metrics['env_steps'] / 1e6:.2f}M | "
+                f"{metrics['steps_per_second'] / 1e3:.0f}k steps/s | "
+                f"reward {metrics['reward/extrinsic_per_step']:+.4f} "
+                f"(+{metrics['reward/intrinsic_per_step']:.4f} rnd) | "
+                f"return {metrics.get('episode/return', float('nan')):+.2f} | "
+                f"level {metrics.get('level/mean', float('nan')):.2f} "
+                f"(max {metrics.get('level/max', float('nan')):.0f}) | "
+                f"success {metrics.get('episode/success', float('nan')):.2f} | ETA {_format_eta(eta)}")
+            if (iteration + 1) % config.run.save_every == 0 or iteration + 1 == total:
+                checkpoint.save(mngr, iteration + 1, {"training": state,
+                                                      "curriculum": _curriculum_state(env_state)},
+                                meta)
+    except KeyboardInterrupt:
+        if mngr.latest_step() != int(state.iteration):
+            log(f"interrupted: saving iteration {int(state.iteration)}")
+            checkpoint.save(mngr, int(state.iteration),
+                            {"training": state, "curriculum": _curriculum_state(env_state)}, meta,
+                            wait=True)
+        raise
+    finally:
+        mngr.wait_until_finished()
+        metrics_file.close()
+        if writer is not None:
+            writer.close()
+    return metrics
+
+
+def _tensorboard(workdir: pathlib.Path):
+    try:
+        from tensorboardX import SummaryWriter
+    except ImportError:  # optional: the JSON-lines log has everything
+        return None
+    return SummaryWriter(str(workdir / "tb"))

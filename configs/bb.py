@@ -1,0 +1,22 @@
+"""Specialist on Balance-Beams, finetuned from the generalist (3000 iterations in the paper).
+
+Table I: episodes of 8-10 s, targets 3.5-4.5 m, height-scan drift +-2.5 cm, centre-of-mass bias
+x +-15 cm, y +-5 cm, z -10..+20 cm; the reward table's "S2"/"BB" overrides plus the "BB" torque terms
+(torque penalty -2e-5; torque limit at 0.8 of the drive limit, weight -0.5).
+"""
+
+from configs import common
+
+
+def get_config(variants: str = "proposed"):
+    config = common.specialist_config("balance_beams", episode_length=(8.0, 10.0),
+                                      target_distance=(3.5, 4.5), num_iterations=3000,
+                                      variants=variants)
+    config.env.randomize.scan_drift.update(enabled=True, range=0.025)
+    config.env.randomize.com_bias.update(enabled=True, x=(-0.15, 0.15), y=(-0.05, 0.05),
+                                         z=(-0.1, 0.2))
+    rewards = config.env.rewards
+    common.s2_bb_rewards(rewards)
+    rewards.torque.weight = -0.00002
+    rewards.torque_limit.update(weight=-0.5, fraction=0.8)
+    return config

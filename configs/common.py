@@ -1,0 +1,74 @@
+"""What every experiment config shares: env, trainer and run settings, and the variant switches."""
+
+from __future__ import annotations
+
+from ml_collections import config_dict
+
+import envs
+from agents import ppo
+
+# Ablation and size variants, combinable with commas: `configs/se.py:tiny,no_curiosity`.
+VARIANTS = ("proposed", "no_curriculum", "no_curiosity", "no_augmentation", "velocity", "tiny")
+
+
+def base_config(env_name: str = "navigation") -> config_dict.ConfigDict:
+    config = config_dict.ConfigDict()
+    config.env_name = env_name
+    config.env = envs.default_config(env_name)
+    config.update(ppo.default_config())
+    config.run = config_dict.ConfigDict(dict(
+        num_iterations=8000, save_every=100, seed=0, calibration_envs=1024,
+        max_checkpoints=3))
+    return config
+
+
+def apply_variants(config: config_dict.ConfigDict, variants: str) -> config_dict.ConfigDict:
+    """Applies comma-separated variants; unknown names raise before anything is built."""
+    names = [v.strip() for v in variants.split(",") if v.strip()]
+    unknown = [n for n in names if n not in VARIANTS]
+    if unknown:
+        raise ValueError(f"unknown config variant(s) {unknown}; expected some of {VARIANTS}")
+    if "velocity" in names:  # "w/o navigation": velocity tracking with curiosity and augmentation
+        env = envs.default_config("velocity")
+        env.terrain = config.env.terrain
+        env.randomize = config.env.randomize
+        config.env_name, config.env = "velocity", env
+    if "no_curriculum" in names:  # "w/o curriculum": Rudin et al. 2022's rule
+        config.env.curriculum.mode = "standard"
+    if "no_curiosity" in names:
+        config.rnd.enabled = False
+    if "no_augmentation" in names:
+        config.augment.enabled = False
+    if "tiny" in names:  # a few iterations on a CPU in minutes
+        config.env.terrain.update(levels=(0, 9), num_variants=1, tile_size=4.0)
+        config.env.task.target_distance = (0.5, 1.5)
+        config.env.task.episode_length = (1.0, 1.4)
+        config.ppo.update(num_envs=8, unroll_length=8, num_epochs=2, num_minibatches=2,
+                          policy_hidden_sizes=(32, 32), value_hidden_sizes=(32, 32))
+        config.rnd.update(predictor_hidden_sizes=(16,), target_hidden_sizes=(16,), output_size=4)
+        config.run.update(num_iterations=3, save_every=2, calibration_envs=4)
+    return config
+
+
+def specialist_config(terrain: str, *, episode_length, target_distance, num_iterations: int,
+                      variants: str) -> config_dict.ConfigDict:
+    """A specialist on a terrain whose course runs along x (paper Sec. II.C, Table I).
+
+    Targets lie ahead or behind along the course; the robot spawns facing along it (+-0.5 rad) and
+    the target heading is the course direction (+-0.3 rad).
+    """
+    config = base_config("navigation")
+    config.env.terrain.name = terrain
+    config.env.task.update(direction="x", episode_length=episode_length,
+                           target_distance=target_distance, spawn_yaw_range=0.5,
+                           heading_range=0.3)
+    config.run.num_iterations = num_iterations
+    return apply_variants(config, variants)
+
+
+def s2_bb_rewards(rewards: config_dict.ConfigDict) -> None:
+    """The reward overrides the paper's table marks for both "S2" and "BB"."""
+    rewards.position_tracking.update(weight=25.0, duration=4.0)
+    rewards.heading_tracking.update(weight=12.0, radius=2.5, duration=4.0)
+    rewards.aggressive_motion.weight = -5.0
+    rewards.stand_pose.weight = -5.0

@@ -1,0 +1,17 @@
+"""Specialist on Stones-2Rows, finetuned from the generalist (2000 iterations in the paper).
+
+Table I: episodes of 6-8 s, targets 3.5-4.5 m, height-scan drift +-5 cm; the reward table's "S2"
+overrides (longer position and heading windows with larger weights, aggressive-motion and stand-pose
+terms).
+"""
+
+from configs import common
+
+
+def get_config(variants: str = "proposed"):
+    config = common.specialist_config("stones_2rows", episode_length=(6.0, 8.0),
+                                      target_distance=(3.5, 4.5), num_iterations=2000,
+                                      variants=variants)
+    config.env.randomize.scan_drift.update(enabled=True, range=0.05)
+    common.s2_bb_rewards(config.env.rewards)
+    return config

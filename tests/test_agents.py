@@ -1,0 +1,155 @@
+"""PPO pieces against hand computations, RND, augmentation, checkpoints, and learning on a toy task."""
+
+from __future__ import annotations
+
+import types
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from brax.training import distribution
+
+from agents import augment, checkpoint, losses, ppo, rnd
+from configs import common
+from tests.toy_env import PointNavigation
+
+
+def test_gae_matches_a_python_loop():
+    rng = np.random.default_rng(0)
+    T, B, gamma, lam = 6, 3, 0.9, 0.8
+    rewards, values = rng.normal(size=(T, B)), rng.normal(size=(T, B))
+    done = (rng.random((T, B)) < 0.3).astype(np.float32)
+    bootstrap = rng.normal(size=B)
+    returns, advantages = ppo.gae(jnp.asarray(rewards), jnp.asarray(values), jnp.asarray(done),
+                                  jnp.asarray(bootstrap), gae_lambda=lam, discount=gamma)
+    expected = np.zeros((T, B))
+    for b in range(B):
+        gae = 0.0
+        for t in reversed(range(T)):
+            next_value = bootstrap[b] if t == T - 1 else values[t + 1, b]
+            delta = rewards[t, b] + gamma * (1 - done[t, b]) * next_value - values[t, b]
+            gae = delta + gamma * lam * (1 - done[t, b]) * gae
+            expected[t, b] = gae
+    np.testing.assert_allclose(np.asarray(advantages), expected, atol=1e-5)
+    np.testing.assert_allclose(np.asarray(returns), expected + values, atol=1e-5)
+
+
+def test_ppo_loss_matches_hand_computation():
+    """A fixed Gaussian policy N(loc, scale) and value function, and two samples."""
+    loc, scale, value = jnp.array([[0.2], [-0.1]]), jnp.array([[0.5], [0.5]]), jnp.array([1.0, 3.0])
+    nets = types.SimpleNamespace(
+        parametric_action_distribution=distribution.NormalDistribution(1),
+        policy_network=types.SimpleNamespace(apply=lambda n, p, o: (loc, scale)),
+        value_network=types.SimpleNamespace(apply=lambda n, p, o: value))
+    action = np.array([[0.4], [0.0]])
+    log_prob = -0.5 * ((action[:, 0] - loc[:, 0]) / 0.5) ** 2 - np.log(0.5) - 0.5 * np.log(2 * np.pi)
+    old_log_prob = log_prob - np.array([0.5, -0.05])  # ratios e^0.5 = 1.65 (clipped) and e^-0.05
+    batch = dict(obs=jnp.zeros((2, 1)), action=jnp.asarray(action),
+                 old_log_prob=jnp.asarray(old_log_prob), advantage=jnp.array([1.0, -2.0]),
+                 target_value=jnp.array([1.5, 2.0]), old_value=jnp.array([1.1, 2.5]))
+    total, parts = losses.ppo_loss(None, None, None, batch, jax.random.PRNGKey(0), nets,
+                                   clip_epsilon=0.2, value_clip=True, value_loss_coef=1.0,
+                                   entropy_coef=0.01)
+    ratio = np.exp([0.5, -0.05])
+    surrogate = np.minimum(ratio * [1.0, -2.0], np.clip(ratio, 0.8, 1.2) * [1.0, -2.0])
+    # value 1.0 vs old 1.1 (inside the clip) and 3.0 vs old 2.5 (clipped to 2.7)
+    value_loss = np.mean([max(0.25, 0.25), max(1.0, 0.49)])
+    entropy = 0.5 * np.log(2 * np.pi * np.e * 0.25)
+    assert float(parts["policy_loss"]) == pytest.approx(-surrogate.mean(), rel=1e-5)
+    assert float(parts["value_loss"]) == pytest.approx(value_loss, rel=1e-5)
+    assert float(parts["entropy"]) == pytest.approx(entropy, rel=1e-4)
+    assert float(total) == pytest.approx(-surrogate.mean() + value_loss - 0.01 * entropy, rel=1e-5)
+
+
+def test_augmentation_is_4x_and_repeats_the_targets():
+    env = PointNavigation()
+    rng = np.random.default_rng(1)
+    batch = {k: jnp.asarray(rng.normal(size=(5, 2)) if k in ("obs", "action") else rng.normal(size=5))
+             for k in ("obs", "action", "advantage", "target_value", "old_log_prob")}
+    out = augment.augment(batch, env.mirror_observation, env.mirror_action)
+    assert all(v.shape[0] == 20 for v in out.values())
+    for k in ("advantage", "target_value", "old_log_prob"):
+        np.testing.assert_array_equal(out[k], np.tile(np.asarray(batch[k]), 4))
+    for i, kind in enumerate(augment.MIRRORS, start=1):
+        mirrored = out["obs"][5 * i:5 * (i + 1)]
+        np.testing.assert_allclose(env.mirror_observation(mirrored, kind), batch["obs"])
+    np.testing.assert_allclose(out["obs"][:5], batch["obs"])
+
+
+def test_rnd_reward_falls_for_trained_inputs_and_stays_for_novel_ones():
+    import optax
+    from brax.training.acme import running_statistics
+
+    net = rnd.RND(4, 2, (32, 32), (64, 64), 8)
+    predictor, target = net.init(jax.random.PRNGKey(0))
+    normalizer = running_statistics.init_state(jax.ShapeDtypeStruct((4,), jnp.float32))
+    rng = np.random.default_rng(2)
+    seen_obs, seen_act = jnp.asarray(rng.normal(size=(64, 4))), jnp.asarray(rng.normal(size=(64, 2)))
+    novel_obs, novel_act = seen_obs + 4.0, seen_act - 3.0
+    optimizer = optax.adam(3e-3)
+    opt_state = optimizer.init(predictor)
+
+    @jax.jit
+    def train(predictor, opt_state):
+        grads = jax.grad(net.loss)(predictor, target, normalizer, seen_obs, seen_act)
+        updates, opt_state = optimizer.update(grads, opt_state)
+        return optax.apply_updates(predictor, updates), opt_state
+
+    before_seen = float(net.error(predictor, target, normalizer, seen_obs, seen_act).mean())
+    for _ in range(300):
+        predictor, opt_state = train(predictor, opt_state)
+    after_seen = float(net.error(predictor, target, normalizer, seen_obs, seen_act).mean())
+    after_novel = float(net.error(predictor, target, normalizer, novel_obs, novel_act).mean())
+    assert after_seen < 0.2 * before_seen
+    assert after_novel > 5 * after_seen
+
+
+def _toy_config(**ppo_overrides):
+    config = common.base_config("navigation")
+    config.ppo.update(num_envs=64, unroll_length=20, num_epochs=4, num_minibatches=4,
+                      policy_hidden_sizes=(32, 32), value_hidden_sizes=(32, 32),
+                      learning_rate=3e-3, entropy_coef=0.0, **ppo_overrides)
+    config.rnd.update(predictor_hidden_sizes=(16,), target_hidden_sizes=(16,), output_size=4)
+    return config
+
+
+def test_ppo_with_rnd_and_augmentation_learns_the_toy_task():
+    env = PointNavigation()
+    trainer = ppo.Trainer(env, _toy_config())
+    state = trainer.init(jax.random.PRNGKey(0))
+    env_state = trainer.reset_envs(jax.random.PRNGKey(1))
+    returns = []
+    for i in range(40):
+        state, env_state, metrics = trainer.iteration(state, env_state, jax.random.PRNGKey(10 + i))
+        returns.append(float(metrics["episode/return"]))
+    assert np.all(np.isfinite(returns))
+    first, last = np.mean(returns[:3]), np.mean(returns[-3:])
+    # An episode's best return is the initial distance (0.77 on average); random actions get ~0.
+    assert last > first + 0.3 and last > 0.45, (first, last)
+
+
+def test_checkpoint_round_trip_gives_identical_params_and_actions(tmp_path):
+    env = PointNavigation()
+    config = _toy_config()
+    trainer = ppo.Trainer(env, config)
+    state = trainer.init(jax.random.PRNGKey(3))
+    env_state = trainer.reset_envs(jax.random.PRNGKey(4))
+    state, env_state, _ = trainer.iteration(state, env_state, jax.random.PRNGKey(5))
+    meta = checkpoint.meta_of(config, env.observation_size, env.action_size)
+    mngr = checkpoint.manager(tmp_path)
+    checkpoint.save(mngr, 1, {"training": state}, meta, wait=True)
+    fresh = trainer.init(jax.random.PRNGKey(99))
+    step, restored, restored_meta = checkpoint.restore(tmp_path, {"training": fresh})
+    restored = restored["training"]
+    assert step == 1 and restored_meta["observation_size"] == 2
+    for a, b in zip(jax.tree_util.tree_leaves(state), jax.tree_util.tree_leaves(restored)):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    obs = jnp.asarray(np.random.default_rng(0).normal(size=(7, 2)), jnp.float32)
+    np.testing.assert_array_equal(trainer.policy(state)(obs, None),
+                                  trainer.policy(restored)(obs, None))
+    other = dict(meta, observation_size=3, policy_hidden_sizes=[64])
+    with pytest.raises(ValueError, match="observation_size: checkpoint has 2, config needs 3"):
+        checkpoint.check_compatible(meta, other, "x")
+    with pytest.raises(FileNotFoundError, match="no checkpoint directory"):
+        checkpoint.read_meta(tmp_path / "missing")

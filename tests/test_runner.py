@@ -1,0 +1,95 @@
+"""The run scripts end to end at `tiny` size: train, checkpoint, resume, finetune, and bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from agents import runner
+from configs import bb, s2, sb, se
+from tests.conftest import ROOT
+
+
+@pytest.fixture(scope="module")
+def tiny_generalist(tmp_path_factory):
+    workdir = tmp_path_factory.mktemp("generalist")
+    lines = []
+    runner.run(se.get_config("tiny"), workdir, log=lines.append)
+    return workdir, lines
+
+
+def test_tiny_generalist_trains_logs_checkpoints_and_resumes(tiny_generalist):
+    workdir, lines = tiny_generalist
+    assert any(line.startswith("random-action baseline per band") for line in lines)
+    progress = [line for line in lines if line.startswith("it ")]
+    assert len(progress) == 3 and "ETA" in progress[-1] and "level" in progress[-1]
+    records = [json.loads(line) for line in (workdir / "metrics.jsonl").read_text().splitlines()]
+    assert [r["iteration"] for r in records] == [1, 2, 3]
+    assert all(k in records[-1] for k in ("loss/rnd_loss", "reward/intrinsic_per_step",
+                                          "level/mean", "episode/success"))
+    assert sorted(p.name for p in (workdir / "checkpoints").iterdir()) == ["2", "3"]
+    config = se.get_config("tiny")
+    config.run.num_iterations = 4
+    more = []
+    runner.run(config, workdir, log=more.append)
+    assert more[0] == f"resumed {workdir / 'checkpoints'} at iteration 3"
+    assert [line.split(" |")[0] for line in more[1:]] == ["it 4/4"]
+
+
+@pytest.mark.parametrize("module", [s2, bb, sb])
+def test_specialist_configs_override_the_paper_settings(module):
+    config = module.get_config()
+    env = config.env
+    assert env.task.direction == "x"
+    generalist = se.get_config()
+    if module is sb:
+        assert env.rewards == generalist.env.rewards
+        assert env.task.target_distance == (2.5, 4.0) and config.run.num_iterations == 1000
+        return
+    assert env.rewards.position_tracking.weight == 25.0 and env.rewards.position_tracking.duration == 4
+    assert env.rewards.heading_tracking.weight == 12.0 and env.rewards.heading_tracking.radius == 2.5
+    assert env.rewards.aggressive_motion.weight == -5.0 and env.rewards.stand_pose.weight == -5.0
+    assert env.randomize.scan_drift.enabled
+    if module is bb:
+        assert env.randomize.scan_drift.range == 0.025 and env.randomize.com_bias.enabled
+        assert env.rewards.torque.weight == -0.00002
+        assert env.rewards.torque_limit.weight == -0.5 and env.rewards.torque_limit.fraction == 0.8
+        assert env.task.episode_length == (8.0, 10.0) and config.run.num_iterations == 3000
+    else:
+        assert env.randomize.scan_drift.range == 0.05 and not env.randomize.com_bias.enabled
+        assert env.task.episode_length == (6.0, 8.0) and config.run.num_iterations == 2000
+
+
+def test_specialist_finetunes_from_the_tiny_generalist(tiny_generalist, tmp_path):
+    generalist, _ = tiny_generalist
+    lines = []
+    config = s2.get_config("tiny")
+    config.run.num_iterations = 1
+    runner.run(config, tmp_path, init=str(generalist / "checkpoints"), log=lines.append)
+    assert lines[0].startswith(f"initialised actor, critic, normalizer and RND from {generalist}")
+    assert any(line.startswith("it 1/1") for line in lines)
+
+
+def test_a_checkpoint_of_another_shape_is_refused(tiny_generalist, tmp_path):
+    generalist, _ = tiny_generalist
+    config = s2.get_config("tiny")
+    config.ppo.policy_hidden_sizes = (64, 64)
+    with pytest.raises(ValueError, match=r"policy_hidden_sizes: checkpoint has \[32, 32\], "
+                                         r"config needs \[64, 64\]"):
+        runner.run(config, tmp_path, init=str(generalist / "checkpoints"))
+    with pytest.raises(FileNotFoundError, match="no checkpoint directory"):
+        runner.run(s2.get_config("tiny"), tmp_path / "b", init=str(tmp_path / "nothing"))
+
+
+def test_a_wrong_config_key_fails_before_anything_is_built():
+    result = subprocess.run(
+        [sys.executable, "run_generalist.py", "--config", "configs/se.py:tiny",
+         "--config.ppo.num_env=3"], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert result.returncode != 0 and 'Did you mean "num_envs"' in result.stderr
+    result = subprocess.run(
+        [sys.executable, "run_generalist.py", "--config", "configs/se.py:huge"], cwd=ROOT,
+        capture_output=True, text=True, timeout=300)
+    assert result.returncode != 0 and "unknown config variant(s) ['huge']" in result.stderr
