@@ -79,24 +79,19 @@ def initial_state_from(init: str, trainer: Trainer, state, meta_expected: dict):
     """
     step, meta = checkpoint.read_meta(init)
     checkpoint.check_compatible(meta, meta_expected, init)
-    saved = _saved_template(state, trainer, meta)
-    _, restored, _ = checkpoint.restore(init, saved, step)
+    _, restored, _ = checkpoint.restore(init, checkpoint_template(state, meta), step)
     s = restored["training"]
     return state.replace(policy_params=s.policy_params, value_params=s.value_params,
                          normalizer=s.normalizer, rnd_predictor_params=s.rnd_predictor_params,
                          rnd_target_params=s.rnd_target_params), step
 
 
-def _saved_template(state, trainer: Trainer, meta: dict | None = None) -> dict:
-    num_envs = trainer.config.ppo.num_envs
-    num_bands = trainer.env.num_bands
-    if meta is not None:  # the saved run's own env count and bands
-        num_envs = meta["config"]["ppo"]["num_envs"]
-        num_bands = len(meta["config"]["env"]["terrain"]["levels"])
-        if meta["config"]["env"]["terrain"]["name"] == "flat":
-            num_bands = 1
+def checkpoint_template(state, meta: dict) -> dict:
+    """The structure a run saves, {"training", "curriculum"}, sized by the saved run's `meta`."""
+    terrain = meta["config"]["env"]["terrain"]
+    num_bands = 1 if terrain["name"] == "flat" else len(terrain["levels"])
     return {"training": state,
-            "curriculum": {"band": jnp.zeros(num_envs, jnp.int32),
+            "curriculum": {"band": jnp.zeros(meta["config"]["ppo"]["num_envs"], jnp.int32),
                            "random_baseline": jnp.zeros(num_bands)}}
 
 
@@ -118,8 +113,7 @@ def run(config: config_dict.ConfigDict, workdir: str | pathlib.Path, init: str |
     if mngr.latest_step() is not None:
         step, saved_meta = checkpoint.read_meta(ckpt_dir)
         checkpoint.check_compatible(saved_meta, meta, str(ckpt_dir))
-        _, restored, _ = checkpoint.restore(ckpt_dir, _saved_template(state, trainer, saved_meta),
-                                            step)
+        _, restored, _ = checkpoint.restore(ckpt_dir, checkpoint_template(state, saved_meta), step)
         state = restored["training"]
         env_state = _start_envs(trainer, env_key, restored["curriculum"])
         rng = jax.random.fold_in(rng, int(state.iteration))

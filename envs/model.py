@@ -50,7 +50,7 @@ def build_model(grid: TerrainGrid, *, timestep: float = 0.005, iterations: int =
     span = max(float(heights.max()) - lowest, 1e-3)
     data = ((heights - lowest) / span).ravel()
     # MuJoCo rescales `userdata` to [0, 1] when compiling; the exact data is written after compiling.
-    spec.add_hfield(name=TERRAIN_GEOM, nrow=nrow, ncol=ncol, userdata=data.tolist(),
+    spec.add_hfield(name=TERRAIN_GEOM, nrow=nrow, ncol=ncol, userdata=data.astype(np.float32),
                     size=[(ncol - 1) * grid.resolution / 2, (nrow - 1) * grid.resolution / 2,
                           span, HFIELD_BASE])
     spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname=TERRAIN_GEOM,

@@ -153,3 +153,19 @@ def test_checkpoint_round_trip_gives_identical_params_and_actions(tmp_path):
         checkpoint.check_compatible(meta, other, "x")
     with pytest.raises(FileNotFoundError, match="no checkpoint directory"):
         checkpoint.read_meta(tmp_path / "missing")
+
+
+def test_the_same_seed_gives_the_same_run():
+    env = PointNavigation()
+    trainer = ppo.Trainer(env, _toy_config())
+
+    def run(seed):
+        state = trainer.init(jax.random.PRNGKey(seed))
+        env_state = trainer.reset_envs(jax.random.PRNGKey(seed + 1))
+        for i in range(2):
+            state, env_state, _ = trainer.iteration(state, env_state, jax.random.PRNGKey(seed + i))
+        return jax.tree_util.tree_leaves(state.policy_params)
+
+    for a, b in zip(run(0), run(0)):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    assert not all(np.array_equal(np.asarray(a), np.asarray(b)) for a, b in zip(run(0), run(5)))

@@ -93,3 +93,20 @@ def test_a_wrong_config_key_fails_before_anything_is_built():
         [sys.executable, "run_generalist.py", "--config", "configs/se.py:huge"], cwd=ROOT,
         capture_output=True, text=True, timeout=300)
     assert result.returncode != 0 and "unknown config variant(s) ['huge']" in result.stderr
+
+
+def test_evaluate_and_render_a_tiny_generalist(tiny_generalist, tmp_path):
+    import evaluate
+    import render
+
+    generalist, _ = tiny_generalist
+    result = evaluate.main(["--ckpt", str(generalist / "checkpoints"), "--levels", "0,9",
+                            "--distance", "1.0", "--trials", "4", "--terrains", "2",
+                            "--out", str(tmp_path)])
+    assert set(result["success_by_level"]) == {"0", "9"}
+    assert all(0.0 <= v <= 1.0 for v in result["success_by_level"].values())
+    assert (tmp_path / "success_vs_level_stones_everywhere_1m.png").stat().st_size > 5000
+    out = render.main(["--ckpt", str(generalist / "checkpoints"), "--level", "9", "--distance",
+                       "1.0", "--width", "96", "--height", "64", "--every", "10",
+                       "--out", str(tmp_path / "clip.gif")])
+    assert out.read_bytes()[:6] == b"GIF89a"

@@ -1,0 +1,102 @@
+"""Render a policy's episode to a GIF with MuJoCo's offscreen renderer.
+
+    python render.py --ckpt DIR --terrain stones_everywhere --level 5 [--distance 4] [--out FILE]
+
+The episode runs in MJX (CPU or GPU) on one tile of the chosen terrain and level, with a target
+`--distance` metres away (drawn as a green marker with its heading); frames are rendered on the CPU
+from the recorded states, following the robot with the model's `track` camera. Rendering needs an
+OpenGL backend: `MUJOCO_GL=egl` on a GPU machine, `MUJOCO_GL=osmesa` on a CPU (Debian/Ubuntu:
+`apt-get install libosmesa6`); osmesa is the default when MUJOCO_GL is unset.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import pathlib
+
+os.environ.setdefault("MUJOCO_GL", "osmesa")
+
+import imageio.v2 as imageio  # noqa: E402
+import jax  # noqa: E402
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+
+import envs  # noqa: E402
+import evaluate  # noqa: E402
+from terrains import tiles  # noqa: E402
+
+
+def record_episode(policy, train_config, terrain: str, level: int, distance: float, seed: int):
+    """(env, [steps, nq] qpos per control step, target xy, target heading) of one episode."""
+    config = evaluate.eval_env_config(train_config, terrain, [level], distance, num_terrains=1)
+    env = envs.make(train_config.env_name, config)
+    step = jax.jit(env.step)
+    state = jax.jit(env.reset_on_band)(jax.random.PRNGKey(seed), 0)
+    target = np.asarray(state.info["target_pos"])
+    heading = float(state.info["target_heading"])
+    frames = [np.asarray(state.pipeline_state.qpos)]
+    for _ in range(env.max_episode_steps):
+        state = step(state, policy(state.obs))
+        if bool(state.done):
+            break
+        frames.append(np.asarray(state.pipeline_state.qpos))
+    return env, np.stack(frames), target, heading
+
+
+def render_frames(model: mujoco.MjModel, qpos: np.ndarray, target: np.ndarray, heading: float,
+                  width: int, height: int) -> list[np.ndarray]:
+    data = mujoco.MjData(model)
+    renderer = mujoco.Renderer(model, height, width)
+    images = []
+    for q in qpos:
+        data.qpos[:] = q
+        mujoco.mj_forward(model, data)
+        renderer.update_scene(data, camera="track")
+        _add_target(renderer.scene, target, heading)
+        images.append(renderer.render().copy())
+    renderer.close()
+    return images
+
+
+def _add_target(scene, target, heading):
+    if scene.ngeom + 2 > scene.maxgeom:
+        return
+    marker = np.array([target[0], target[1], 0.05])
+    mujoco.mjv_initGeom(scene.geoms[scene.ngeom], mujoco.mjtGeom.mjGEOM_SPHERE,
+                        np.array([0.08, 0, 0]), marker, np.eye(3).ravel(),
+                        np.array([0.1, 0.9, 0.2, 0.8], np.float32))
+    scene.ngeom += 1
+    tip = marker + 0.5 * np.array([np.cos(heading), np.sin(heading), 0.0])
+    mujoco.mjv_connector(scene.geoms[scene.ngeom], mujoco.mjtGeom.mjGEOM_ARROW, 0.03, marker, tip)
+    scene.geoms[scene.ngeom].rgba[:] = [0.1, 0.9, 0.2, 0.8]
+    scene.ngeom += 1
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    parser.add_argument("--ckpt", required=True, help="a run's checkpoint directory")
+    parser.add_argument("--terrain", default="stones_everywhere", choices=tiles.TERRAIN_TYPES)
+    parser.add_argument("--level", type=int, default=5)
+    parser.add_argument("--distance", type=float, default=4.0)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--width", type=int, default=480)
+    parser.add_argument("--height", type=int, default=320)
+    parser.add_argument("--every", type=int, default=2, help="render every n-th control step")
+    parser.add_argument("--out", type=pathlib.Path, default=None)
+    args = parser.parse_args(argv)
+    train_config, policy = evaluate.load_policy(args.ckpt)
+    env, qpos, target, heading = record_episode(policy, train_config, args.terrain, args.level,
+                                                args.distance, args.seed)
+    images = render_frames(env.mj_model, qpos[::args.every], target, heading, args.width,
+                           args.height)
+    out = args.out or pathlib.Path("results/clips") / f"{args.terrain}_level{args.level}.gif"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    imageio.mimsave(out, images, duration=env.dt * args.every, loop=0)
+    print(f"{out}: {len(images)} frames, {len(qpos) * env.dt:.2f} s of episode, "
+          f"final distance {np.linalg.norm(qpos[-1, :2] - target):.2f} m")
+    return out
+
+
+if __name__ == "__main__":
+    main()
