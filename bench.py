@@ -87,14 +87,14 @@ def main():
         "terrain": f"{config.terrain.name} grid {env.grid.heights.shape}, "
                    f"{config.terrain.resolution} m",
         "sim": config.sim.to_dict(), "results": []}
+    args.out.parent.mkdir(parents=True, exist_ok=True)
     print(f"{'envs':>7} {'physics steps/s':>16} {'env steps/s':>12} {'env/physics time':>17}")
     for num_envs in args.envs:
         row = bench_env(env, num_envs, args.steps)
         report["results"].append(row)
         print(f"{num_envs:>7} {row['physics_steps_per_s']:>16,.0f} {row['env_steps_per_s']:>12,.0f} "
               f"{row['env_over_physics_time']:>17.3f}", flush=True)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(report, indent=2))
+        args.out.write_text(json.dumps(report, indent=2))  # after every size: partial runs count
     print(args.out)
 
 
