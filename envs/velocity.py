@@ -4,7 +4,8 @@ Same robot, terrain, physics, randomization and terminations; the task is Rudin 
 tracking (legged_gym): follow a base-frame command (v_x, v_y) and a yaw rate that turns the robot
 toward a commanded heading, by default 0.8 m/s straight ahead (the paper's test command). Reward
 terms and weights are legged_gym's; the curriculum (`velocity` mode) promotes a robot that walked
-more than half a tile and demotes one that walked less than half its commanded distance.
+more than half a tile and demotes one that walked less than half its commanded distance. An episode
+succeeds when the robot walked the shortest target distance of `task` without falling.
 
 The observation replaces the target position, target heading and time left by the command.
 """
@@ -137,9 +138,12 @@ class VelocityEnv(navigation.NavigationEnv):
                     prev_joint_vel=physical["joint_vel"])
 
     def _outcome(self, data, info, fell, time_out):
-        """Success: no fall by the time-out; progress: metres walked from the spawn point."""
+        """Success: no fall by the time-out, having walked at least the shortest target distance
+        (`task.target_distance[0]`; evaluate.py sets it to the distance tested); progress and
+        distance: metres walked from the spawn point."""
         walked = jnp.linalg.norm(data.qpos[:2] - info["start_pos"])
-        return time_out & ~fell, walked, walked
+        success = time_out & ~fell & (walked >= self.config.task.target_distance[0])
+        return success, walked, walked
 
     def _next_band(self, info, success, walked, rng):
         if self.config.curriculum.mode == "fixed":
