@@ -6,6 +6,8 @@
     vmapped over the batch: what one control step of simulation costs with nothing else.
 (b) `env`: the full `NavigationEnv.step` (PD physics, probes, observations with the height scan,
     rewards, curriculum and auto-reset), zero actions.
+(c) `train` (with `--train`): one whole PPO iteration of configs/se.py (48-step rollout, RND, GAE,
+    5 epochs x 4 minibatches augmented 4x), as env-steps per second of wall time.
 
 Both start from the env's reset states on the Stones-Everywhere grid and run `--steps` steps inside
 one `jax.lax.scan`; the time excludes compilation (one warm-up call first). Writes a JSON with the
@@ -72,10 +74,32 @@ def bench_env(env, num_envs: int, steps: int, seed: int = 0) -> dict:
             "env_over_physics_time": env_s / physics_s}
 
 
+def bench_train(env, num_envs: int, seed: int = 0) -> dict:
+    """Env-steps/s of whole training iterations (the second and third, after compilation)."""
+    from agents.ppo import Trainer
+    from configs import se
+
+    config = se.get_config()
+    config.ppo.num_envs = num_envs
+    trainer = Trainer(env, config)
+    state = trainer.init(jax.random.PRNGKey(seed))
+    env_state = trainer.reset_envs(jax.random.PRNGKey(seed + 1))
+    state, env_state, _ = trainer.iteration(state, env_state, jax.random.PRNGKey(2))
+    jax.block_until_ready(state)
+    start = time.perf_counter()
+    for i in range(2):
+        state, env_state, metrics = trainer.iteration(state, env_state, jax.random.PRNGKey(3 + i))
+    jax.block_until_ready(metrics)
+    seconds = (time.perf_counter() - start) / 2
+    return {"train_seconds_per_iteration": seconds,
+            "train_steps_per_s": num_envs * config.ppo.unroll_length / seconds}
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     parser.add_argument("--envs", type=int, nargs="+", default=[1024, 4096, 8192])
     parser.add_argument("--steps", type=int, default=100)
+    parser.add_argument("--train", action="store_true", help="also time a training iteration")
     parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("results/bench_env.json"))
     args = parser.parse_args()
     config = envs.default_config("navigation")
@@ -91,9 +115,14 @@ def main():
     print(f"{'envs':>7} {'physics steps/s':>16} {'env steps/s':>12} {'env/physics time':>17}")
     for num_envs in args.envs:
         row = bench_env(env, num_envs, args.steps)
-        report["results"].append(row)
         print(f"{num_envs:>7} {row['physics_steps_per_s']:>16,.0f} {row['env_steps_per_s']:>12,.0f} "
               f"{row['env_over_physics_time']:>17.3f}", flush=True)
+        if args.train:
+            row.update(bench_train(env, num_envs))
+            row["train_over_physics_rate"] = row["train_steps_per_s"] / row["physics_steps_per_s"]
+            print(f"{'':>7} training iteration: {row['train_steps_per_s']:,.0f} env-steps/s "
+                  f"({row['train_over_physics_rate']:.2f} x physics)", flush=True)
+        report["results"].append(row)
         args.out.write_text(json.dumps(report, indent=2))  # after every size: partial runs count
     print(args.out)
 
