@@ -30,7 +30,7 @@ from ml_collections import config_dict
 from agents import augment, losses, networks, rnd
 
 EPISODE_METRICS_PREFIX = "sum/"
-EPISODE_METRICS = ("success", "distance", "distance_ratio", "episode_time", "fell")
+EPISODE_METRICS = ("success", "distance", "distance_ratio", "episode_time", "fell", "blowup")
 
 
 def default_config() -> config_dict.ConfigDict:

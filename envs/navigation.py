@@ -43,6 +43,7 @@ LAYOUT = (("base_lin_vel", 3), ("base_ang_vel", 3), ("gravity", 3), ("joint_pos"
           ("joint_vel", 12), ("last_action", 12), ("target_pos", 2), ("target_heading", 2),
           ("time_left", 1), ("height_scan", 400))
 SCAN_CLIP = (-1.0, 2.0)  # m, base height minus terrain height
+OBS_CLIP = 100.0  # no observation entry is larger in a sane state
 
 
 def default_config() -> config_dict.ConfigDict:
@@ -56,7 +57,11 @@ def default_config() -> config_dict.ConfigDict:
         task=dict(episode_length=(5.0, 7.0), target_distance=(1.5, 4.9), direction="any",
                   spawn_yaw_range=math.pi, heading_range=math.pi, spawn_jitter=0.2,
                   joint_jitter=0.05, success_radius=0.5),
-        termination=dict(min_base_height=-0.25),
+        # A step whose state is non-finite or moves faster than `blowup_speed` (m/s or rad/s; the
+        # drives cap joints near 7.5 rad/s) is a simulation blow-up: MJX's heightfield contacts
+        # launch bodies that get inside a pit wall. It ends the episode as a fall, its other reward
+        # terms are zeroed and it claims no progress, so one blow-up cannot swamp a batch.
+        termination=dict(min_base_height=-0.25, blowup_speed=100.0),
         # Uniform noise amplitudes per observation block (legged_gym's, in physical units).
         noise=dict(enabled=True, base_lin_vel=0.1, base_ang_vel=0.2, gravity=0.05, joint_pos=0.01,
                    joint_vel=1.5, height_scan=0.1),
@@ -187,6 +192,7 @@ class NavigationEnv(Env):
         metrics = {"sum/" + name: jnp.zeros(()) for name in self._active_terms()}
         metrics.update(self._episode_metrics(info, jnp.zeros(()), jnp.zeros((), bool),
                                              jnp.zeros((), bool), jnp.ones(())))
+        metrics["blowup"] = jnp.zeros(())
         return State(pipeline_state=data, obs=self._observe(data, info, obs_key),
                      reward=jnp.zeros(()), done=jnp.zeros(()), metrics=metrics, info=info)
 
@@ -209,9 +215,10 @@ class NavigationEnv(Env):
         feet_vel = (feet_pos - info["prev_feet_pos"]) / self.dt
         probes = data.site_xpos[self._probe_sites]
         touching = probes[:, 2] - self._probe_radii < scan.height_at(self.hmap, probes[:, :2])
-        finite = jnp.all(jnp.isfinite(qpos)) & jnp.all(jnp.isfinite(qvel))
+        blowup = ~(jnp.all(jnp.isfinite(qpos)) & jnp.all(jnp.isfinite(qvel))
+                   & (jnp.max(jnp.abs(qvel)) < c.termination.blowup_speed))
         fell = (jnp.any(touching & (self._is_base_probe | self._is_thigh_probe))
-                | (qpos[2] < c.termination.min_base_height) | ~finite)
+                | (qpos[2] < c.termination.min_base_height) | blowup)
         time = info["step"] * self.dt
         time_out = time >= info["episode_length"] - 1e-6
         done = fell | time_out
@@ -227,12 +234,18 @@ class NavigationEnv(Env):
             base_height=qpos[2] - scan.height_at(self.hmap, qpos[:2]),
             gravity=rot.T @ jnp.array([0.0, 0.0, -1.0]), iteration=info["iteration"])
         terms = self._reward_terms(physical, data, info)
-        terms = {k: jnp.where(jnp.isfinite(v), v, 0.0) for k, v in terms.items()}
+        terms = {k: jnp.where(jnp.isfinite(v) & (~blowup | (k == "termination")), v, 0.0)
+                 for k, v in terms.items()}
         reward = sum(terms.values())
         sums = {k: state.metrics["sum/" + k] * (1.0 - state.done) + v for k, v in terms.items()}
         success, progress, distance = self._outcome(data, info, fell, time_out)
+        success = success & ~blowup
+        blown_progress, blown_distance = self._blowup_outcome(info)
+        progress = jnp.where(blowup, blown_progress, progress)
+        distance = jnp.where(blowup, blown_distance, distance)
         metrics = {"sum/" + k: v for k, v in sums.items()}
         metrics.update(self._episode_metrics(info, distance, success, fell, progress))
+        metrics["blowup"] = blowup.astype(jnp.float32)
         info = self._advance_task(info, physical)
 
         info.update(rng=rng, last_action=action, prev_base_vel=qvel[:6], prev_feet_pos=feet_pos,
@@ -284,6 +297,10 @@ class NavigationEnv(Env):
         distance = jnp.linalg.norm(info["target_pos"] - data.qpos[:2])
         success = time_out & ~fell & (distance < self.config.task.success_radius)
         return success, distance / info["start_distance"], distance
+
+    def _blowup_outcome(self, info):
+        """(progress, distance) credited to an episode a blow-up ended: no progress at all."""
+        return jnp.ones(()), info["start_distance"]
 
     def _next_band(self, info, success, progress, rng):
         return curriculum.next_band(info["band"], success, progress, info["random_baseline"], rng,
@@ -386,4 +403,4 @@ class NavigationEnv(Env):
             scale = jnp.concatenate([jnp.full(size, noise[name] if name in noise else 0.0)
                                      for name, size in self.layout])
             obs = obs + scale * jax.random.uniform(rng, obs.shape, minval=-1.0, maxval=1.0)
-        return jnp.where(jnp.isfinite(obs), obs, 0.0)
+        return jnp.clip(jnp.where(jnp.isfinite(obs), obs, 0.0), -OBS_CLIP, OBS_CLIP)

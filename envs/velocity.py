@@ -145,6 +145,9 @@ class VelocityEnv(navigation.NavigationEnv):
         success = time_out & ~fell & (walked >= self.config.task.target_distance[0])
         return success, walked, walked
 
+    def _blowup_outcome(self, info):
+        return jnp.zeros(()), jnp.zeros(())
+
     def _next_band(self, info, success, walked, rng):
         if self.config.curriculum.mode == "fixed":
             return info["band"]

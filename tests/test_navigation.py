@@ -146,3 +146,15 @@ def test_velocity_variant_tracks_a_command():
     assert command[0] == pytest.approx(0.8, abs=0.11)  # 0.8 m/s forward, up to the obs noise
     state = jax.jit(env.step)(state, jnp.zeros(12))
     assert "sum/tracking_lin_vel" in state.metrics and not bool(jnp.isnan(state.obs).any())
+
+
+def test_a_simulation_blowup_ends_the_episode_with_only_the_termination_penalty(flat_env, flat_step):
+    state = flat_env.reset(jax.random.PRNGKey(6))
+    data = state.pipeline_state
+    state = state.replace(pipeline_state=data.replace(qvel=data.qvel.at[6:].set(1e6)))
+    state = flat_step(state, jnp.zeros(12))
+    assert float(state.done) == 1.0 and float(state.metrics["blowup"]) == 1.0
+    assert float(state.metrics["success"]) == 0.0 and float(state.metrics["distance_ratio"]) == 1.0
+    nonzero = {k: float(v) for k, v in state.metrics.items() if k.startswith("sum/") and float(v)}
+    assert nonzero == {"sum/termination": pytest.approx(-200 * flat_env.dt)}
+    assert float(jnp.max(jnp.abs(state.obs))) <= 100.0
