@@ -96,8 +96,9 @@ def test_a_wrong_config_key_fails_before_anything_is_built():
 
 
 def test_evaluate_and_render_a_tiny_generalist(tiny_generalist, tmp_path):
+    import os
+
     import evaluate
-    import render
 
     generalist, _ = tiny_generalist
     result = evaluate.main(["--ckpt", str(generalist / "checkpoints"), "--levels", "0,9",
@@ -106,7 +107,13 @@ def test_evaluate_and_render_a_tiny_generalist(tiny_generalist, tmp_path):
     assert set(result["success_by_level"]) == {"0", "9"}
     assert all(0.0 <= v <= 1.0 for v in result["success_by_level"].values())
     assert (tmp_path / "success_vs_level_stones_everywhere_1m.png").stat().st_size > 5000
-    out = render.main(["--ckpt", str(generalist / "checkpoints"), "--level", "9", "--distance",
-                       "1.0", "--width", "96", "--height", "64", "--every", "10",
-                       "--out", str(tmp_path / "clip.gif")])
-    assert out.read_bytes()[:6] == b"GIF89a"
+    # Rendering runs as its own process, as a user runs it: an OSMesa context created late in a
+    # long test process has crashed MuJoCo's renderer.
+    out = tmp_path / "clip.gif"
+    result = subprocess.run(
+        [sys.executable, "render.py", "--ckpt", str(generalist / "checkpoints"), "--level", "9",
+         "--distance", "1.0", "--width", "96", "--height", "64", "--every", "10", "--out", str(out)],
+        cwd=ROOT, capture_output=True, text=True, timeout=600,
+        env=dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "osmesa")))
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert out.read_bytes()[:6] == b"GIF89a" and "frames" in result.stdout
