@@ -76,6 +76,10 @@ def gae(rewards, values, done, bootstrap_value, *, gae_lambda: float, discount: 
     return returns, returns - values
 
 
+def _strongly_typed(tree):
+    return jax.tree_util.tree_map(lambda x: jnp.asarray(x, dtype=jnp.result_type(x)), tree)
+
+
 class Trainer:
     """Builds the networks, the optimizer and the jitted iteration for one env and config."""
 
@@ -105,8 +109,10 @@ class Trainer:
     # --- state --------------------------------------------------------------------------------
     def init(self, rng: jax.Array) -> TrainingState:
         policy_key, value_key, rnd_key = jax.random.split(rng, 3)
-        policy = self.networks.policy_network.init(policy_key)
-        value = self.networks.value_network.init(value_key)
+        # Strongly typed leaves: a weakly typed one (Brax's std init) would change type after the
+        # first update and make the second iteration compile again.
+        policy = _strongly_typed(self.networks.policy_network.init(policy_key))
+        value = _strongly_typed(self.networks.value_network.init(value_key))
         predictor, target = self.rnd.init(rnd_key)
         normalizer = running_statistics.init_state(
             jax.ShapeDtypeStruct((self.env.observation_size,), jnp.float32))

@@ -163,10 +163,16 @@ def run(config: config_dict.ConfigDict, workdir: str | pathlib.Path, init: str |
                 f"level {metrics.get('level/mean', float('nan')):.2f} "
                 f"(max {metrics.get('level/max', float('nan')):.0f}) | "
                 f"success {metrics.get('episode/success', float('nan')):.2f} | ETA {_format_eta(eta)}")
-            if (iteration + 1) % config.run.save_every == 0 or iteration + 1 == total:
+            out_of_time = (config.run.time_limit_minutes > 0 and
+                           time.time() - started > 60 * config.run.time_limit_minutes)
+            if (iteration + 1) % config.run.save_every == 0 or iteration + 1 == total or out_of_time:
                 checkpoint.save(mngr, iteration + 1, {"training": state,
                                                       "curriculum": _curriculum_state(env_state)},
                                 meta)
+            if out_of_time:
+                log(f"time limit of {config.run.time_limit_minutes} min reached: saved iteration "
+                    f"{iteration + 1}; run again with the same workdir to resume")
+                break
     except KeyboardInterrupt:
         if mngr.latest_step() != int(state.iteration):
             log(f"interrupted: saving iteration {int(state.iteration)}")

@@ -18,7 +18,10 @@ def base_config(env_name: str = "navigation") -> config_dict.ConfigDict:
     config.update(ppo.default_config())
     config.run = config_dict.ConfigDict(dict(
         num_iterations=8000, save_every=100, seed=0, calibration_envs=1024,
-        max_checkpoints=3))
+        max_checkpoints=3,
+        # Stop (and save) once this much wall-clock time has passed in the loop; 0: no limit.
+        # For time-boxed machines: the next start with the same workdir resumes.
+        time_limit_minutes=0.0))
     return config
 
 

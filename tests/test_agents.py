@@ -169,3 +169,20 @@ def test_the_same_seed_gives_the_same_run():
     for a, b in zip(run(0), run(0)):
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
     assert not all(np.array_equal(np.asarray(a), np.asarray(b)) for a, b in zip(run(0), run(5)))
+
+
+def test_an_iteration_returns_the_types_it_takes_so_it_compiles_once():
+    env = PointNavigation()
+    trainer = ppo.Trainer(env, _toy_config())
+    state = trainer.init(jax.random.PRNGKey(0))
+    env_state = trainer.reset_envs(jax.random.PRNGKey(1))
+    out_state, out_env_state, _ = jax.eval_shape(trainer._iteration, state, env_state,
+                                                 jax.random.PRNGKey(2))
+    taken = jax.tree_util.tree_leaves_with_path((state, env_state))
+    returned = jax.tree_util.tree_leaves((out_state, out_env_state))
+    assert len(taken) == len(returned)
+    for (path, a), b in zip(taken, returned):
+        if isinstance(a, jax.Array):  # Python scalars (Brax's std_eps) are static-like leaves
+            a = jax.typeof(a)
+            assert (a.shape, a.dtype, a.weak_type) == (b.shape, b.dtype, b.weak_type), \
+                jax.tree_util.keystr(path)

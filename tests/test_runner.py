@@ -32,11 +32,12 @@ def test_tiny_generalist_trains_logs_checkpoints_and_resumes(tiny_generalist):
                                           "level/mean", "episode/success"))
     assert sorted(p.name for p in (workdir / "checkpoints").iterdir()) == ["2", "3"]
     config = se.get_config("tiny")
-    config.run.num_iterations = 4
+    config.run.update(num_iterations=6, time_limit_minutes=1e-9)  # resume; stop after one
     more = []
     runner.run(config, workdir, log=more.append)
     assert more[0] == f"resumed {workdir / 'checkpoints'} at iteration 3"
-    assert [line.split(" |")[0] for line in more[1:]] == ["it 4/4"]
+    assert more[1].split(" |")[0] == "it 4/6" and more[2].startswith("time limit")
+    assert "4" in {p.name for p in (workdir / "checkpoints").iterdir()}
 
 
 @pytest.mark.parametrize("module", [s2, bb, sb])
