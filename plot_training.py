@@ -1,0 +1,91 @@
+"""Training curves from runs' `metrics.jsonl`: one PNG, one panel per quantity, one line per run.
+
+    python plot_training.py --runs runs/generalist --out results/generalist_curves.png
+    python plot_training.py --runs runs/bb runs/bb_scratch --labels finetuned scratch \\
+        --out results/bb_finetune_vs_scratch.png
+
+Panels (x: env steps): extrinsic reward per step, RND reward per step, episode return, mean and
+max terrain level, success rate, episode length, training throughput. A quantity a run did not log
+(e.g. the level of a flat-ground run) is left out of that run's panel.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+# (title, [(metric, line style)]) per panel.
+PANELS = (
+    ("extrinsic reward / step", [("reward/extrinsic_per_step", "-")]),
+    ("RND reward / step", [("reward/intrinsic_per_step", "-")]),
+    ("episode return", [("episode/return", "-")]),
+    ("terrain level (mean, max dashed)", [("level/mean", "-"), ("level/max", "--")]),
+    ("success rate", [("episode/success", "-")]),
+    ("episode length [s]", [("episode/episode_time", "-")]),
+    ("env-steps / s", [("steps_per_second", "-")]),
+)
+
+
+def read_metrics(run: pathlib.Path) -> list[dict]:
+    """The records of `run`'s metrics.jsonl (a run directory or the file itself)."""
+    path = run / "metrics.jsonl" if run.is_dir() else run
+    if not path.exists():
+        raise FileNotFoundError(f"no metrics file at {path} (is {run} a run directory?)")
+    records = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    if not records:
+        raise ValueError(f"{path} holds no records yet")
+    # A resumed run may repeat iterations after its last checkpoint: the later record wins.
+    by_iteration = {r["iteration"]: r for r in records}
+    return [by_iteration[i] for i in sorted(by_iteration)]
+
+
+def plot(runs: list[pathlib.Path], labels: list[str], out: pathlib.Path) -> pathlib.Path:
+    data = [read_metrics(run) for run in runs]
+    columns = 4
+    rows = -(-len(PANELS) // columns)
+    fig, axes = plt.subplots(rows, columns, figsize=(4 * columns, 3 * rows), squeeze=False)
+    for ax, (title, series) in zip(axes.flat, PANELS):
+        for i, (records, label) in enumerate(zip(data, labels)):
+            for metric, style in series:
+                points = [(r["env_steps"], r[metric]) for r in records if metric in r]
+                if points:
+                    x, y = zip(*points)
+                    ax.plot([v / 1e6 for v in x], y, style, color=f"C{i}",
+                            label=label if style == "-" else None)
+        ax.set_title(title, fontsize=10)
+        ax.set_xlabel("env steps [M]")
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[len(PANELS):]:
+        ax.axis("off")
+    axes.flat[0].legend(fontsize=8)
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def main(argv=None) -> pathlib.Path:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--runs", type=pathlib.Path, nargs="+", required=True,
+                        help="run directories (or metrics.jsonl files)")
+    parser.add_argument("--labels", nargs="+", help="one per run (default: directory names)")
+    parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("results/curves.png"))
+    args = parser.parse_args(argv)
+    labels = args.labels or [run.name for run in args.runs]
+    if len(labels) != len(args.runs):
+        parser.error(f"{len(labels)} labels for {len(args.runs)} runs")
+    out = plot(args.runs, labels, args.out)
+    print(out)
+    return out
+
+
+if __name__ == "__main__":
+    main()
