@@ -1,6 +1,7 @@
 """Throughput of the simulation: env-steps/s of the bare physics and of the full env step.
 
-    python bench.py [--envs 1024 4096 8192] [--steps 100] [--config configs/se.py] [--out FILE]
+    python bench.py [--envs 1024 4096 8192] [--steps 100] [--train] [--out FILE]
+    python bench.py --scaling 1 2 4 --envs 4096 --out results/scaling.json   # several GPUs
 
 (a) `physics`: `decimation` x `mjx.step` per env step, under the PD law holding the default pose,
     vmapped over the batch: what one control step of simulation costs with nothing else.
@@ -8,6 +9,8 @@
     rewards, curriculum and auto-reset), zero actions.
 (c) `train` (with `--train`): one whole PPO iteration of configs/se.py (48-step rollout, RND, GAE,
     5 epochs x 4 minibatches augmented 4x), as env-steps per second of wall time.
+(d) `--scaling`: (c) on 1, 2, ... devices at the same envs per device (data parallel,
+    agents/parallel.py), with the speed-up over the first count.
 
 Both start from the env's reset states on the Stones-Everywhere grid and run `--steps` steps inside
 one `jax.lax.scan`; the time excludes compilation (one warm-up call first). Writes a JSON with the
@@ -74,15 +77,17 @@ def bench_env(env, num_envs: int, steps: int, seed: int = 0) -> dict:
             "env_over_physics_time": env_s / physics_s}
 
 
-def bench_train(env, num_envs: int, seed: int = 0) -> dict:
-    """Env-steps/s of whole training iterations (the second and third, after compilation)."""
+def bench_train(env, num_envs: int, num_devices: int = 1, seed: int = 0) -> dict:
+    """Env-steps/s of whole training iterations (the second and third, after compilation), the
+    envs split over `num_devices` devices."""
+    from agents import parallel
     from agents.ppo import Trainer
     from configs import se
 
     config = se.get_config()
     config.ppo.num_envs = num_envs
-    trainer = Trainer(env, config)
-    state = trainer.init(jax.random.PRNGKey(seed))
+    trainer = Trainer(env, config, parallel.make_mesh(num_devices))
+    state = trainer.place(trainer.init(jax.random.PRNGKey(seed)))
     env_state = trainer.reset_envs(jax.random.PRNGKey(seed + 1))
     state, env_state, _ = trainer.iteration(state, env_state, jax.random.PRNGKey(2))
     jax.block_until_ready(state)
@@ -100,6 +105,9 @@ def main():
     parser.add_argument("--envs", type=int, nargs="+", default=[1024, 4096, 8192])
     parser.add_argument("--steps", type=int, default=100)
     parser.add_argument("--train", action="store_true", help="also time a training iteration")
+    parser.add_argument("--scaling", type=int, nargs="+", metavar="DEVICES",
+                        help="instead: time training on these device counts, each with --envs[0] "
+                             "envs per device")
     parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("results/bench_env.json"))
     args = parser.parse_args()
     config = envs.default_config("navigation")
@@ -112,6 +120,8 @@ def main():
                    f"{config.terrain.resolution} m",
         "sim": config.sim.to_dict(), "results": []}
     args.out.parent.mkdir(parents=True, exist_ok=True)
+    if args.scaling:
+        return bench_scaling(env, args.envs[0], args.scaling, report, args.out)
     print(f"{'envs':>7} {'physics steps/s':>16} {'env steps/s':>12} {'env/physics time':>17}")
     for num_envs in args.envs:
         row = bench_env(env, num_envs, args.steps)
@@ -125,6 +135,21 @@ def main():
         report["results"].append(row)
         args.out.write_text(json.dumps(report, indent=2))  # after every size: partial runs count
     print(args.out)
+
+
+def bench_scaling(env, envs_per_device: int, device_counts, report: dict, out: pathlib.Path):
+    """Training env-steps/s on each device count at the same envs per device; speed-up vs the first."""
+    report.update(envs_per_device=envs_per_device, visible_devices=jax.device_count())
+    print(f"{'devices':>7} {'envs':>7} {'train steps/s':>14} {'speed-up':>9}")
+    for num_devices in device_counts:
+        row = dict(num_devices=num_devices, num_envs=envs_per_device * num_devices,
+                   **bench_train(env, envs_per_device * num_devices, num_devices))
+        row["speedup"] = row["train_steps_per_s"] / (report["results"] or [row])[0]["train_steps_per_s"]
+        print(f"{num_devices:>7} {row['num_envs']:>7} {row['train_steps_per_s']:>14,.0f} "
+              f"{row['speedup']:>9.2f}", flush=True)
+        report["results"].append(row)
+        out.write_text(json.dumps(report, indent=2))
+    print(out)
 
 
 if __name__ == "__main__":

@@ -11,7 +11,9 @@ The method, as the run performs it:
     augmentation of every minibatch (agents/);
   - PPO with the paper's settings: 4096 robots, 48 steps per iteration, MLPs (512, 256, 128).
 Progress is printed every iteration; checkpoints go to DIR/checkpoints and the run resumes from the
-latest one when restarted with the same DIR.
+latest one when restarted with the same DIR. It trains on every visible GPU (the envs split over
+them); `--config.parallel.num_devices=N` limits that, `--config.parallel.distributed=True` joins
+several hosts (README, "Several GPUs").
 """
 
 from absl import app, flags

@@ -7,7 +7,8 @@
 observation normalizer and RND networks are restored; the optimizer state, learning rate and
 counters start fresh (see agents/runner.py). Observation and action sizes and network sizes must
 match the config: otherwise the run stops before training and says what differs. The run then
-trains, logs, checkpoints and resumes exactly like run_generalist.py.
+trains, logs, checkpoints and resumes exactly like run_generalist.py, on every visible GPU unless
+`--config.parallel.num_devices=N` says otherwise.
 """
 
 from absl import app, flags

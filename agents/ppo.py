@@ -12,6 +12,10 @@ An iteration (`Trainer.iteration`, jitted whole):
 
 The trainer knows nothing about robots: it uses `env.reset/step`, `env.mirror_observation/action`,
 and `env.dt` (to express the intrinsic reward as a rate, like the env's reward terms).
+
+Devices: the trainer runs on a 1-D mesh (`agents/parallel.py`), by default the first device; the
+envs are split over the mesh and the parameters replicated, and the result does not depend on the
+number of devices.
 """
 
 from __future__ import annotations
@@ -27,7 +31,7 @@ from brax.training.acme import running_statistics
 from brax.training.agents.ppo import losses as brax_losses
 from ml_collections import config_dict
 
-from agents import augment, losses, networks, rnd
+from agents import augment, losses, networks, parallel, rnd
 
 EPISODE_METRICS_PREFIX = "sum/"
 EPISODE_METRICS = ("success", "distance", "distance_ratio", "episode_time", "fell", "blowup")
@@ -83,10 +87,15 @@ def _strongly_typed(tree):
 class Trainer:
     """Builds the networks, the optimizer and the jitted iteration for one env and config."""
 
-    def __init__(self, env, config: config_dict.ConfigDict):
+    def __init__(self, env, config: config_dict.ConfigDict, mesh: jax.sharding.Mesh | None = None):
         self.env = env
         self.config = config
+        self.mesh = parallel.make_mesh(1) if mesh is None else mesh
         p = config.ppo
+        devices = self.mesh.size
+        if p.num_envs % devices or (p.num_envs * p.unroll_length // p.num_minibatches) % devices:
+            raise ValueError(f"ppo.num_envs = {p.num_envs} (and each minibatch) must split evenly "
+                             f"over {devices} devices")
         if p.schedule not in ("adaptive", "fixed"):
             raise ValueError(f"ppo.schedule must be 'adaptive' or 'fixed', got {p.schedule!r}")
         batch = p.num_envs * p.unroll_length
@@ -102,9 +111,12 @@ class Trainer:
         self.optimizer = optax.chain(
             optax.clip_by_global_norm(p.max_grad_norm),
             optax.inject_hyperparams(optax.adam)(learning_rate=p.learning_rate))
-        self._reset = jax.vmap(env.reset)
         self._step = jax.vmap(env.step)
-        self.iteration = jax.jit(self._iteration)
+        self._replicated = parallel.replicated(self.mesh)
+        self._split_envs = parallel.split_envs(self.mesh)
+        self.iteration = jax.jit(
+            self._iteration, in_shardings=(self._replicated, self._split_envs, self._replicated),
+            out_shardings=(self._replicated, self._split_envs, self._replicated))
 
     # --- state --------------------------------------------------------------------------------
     def init(self, rng: jax.Array) -> TrainingState:
@@ -123,8 +135,21 @@ class Trainer:
             learning_rate=jnp.asarray(self.config.ppo.learning_rate, jnp.float32),
             iteration=jnp.zeros((), jnp.int32), env_steps=jnp.zeros((), jnp.int32))
 
+    def place(self, state: TrainingState) -> TrainingState:
+        """The training state replicated on the trainer's devices."""
+        return parallel.place(state, self._replicated)
+
+    def map_envs(self, fn, *per_env):
+        """`fn` applied to each env's slice of `per_env` (leading axis: envs), the envs split over
+        the trainer's devices; e.g. `map_envs(env.reset, keys)` -> batched env state."""
+        mapped = jax.shard_map(jax.vmap(fn), mesh=self.mesh,
+                               in_specs=(parallel.ENVS,) * len(per_env), out_specs=parallel.ENVS,
+                               check_vma=False)
+        return jax.jit(mapped, out_shardings=self._split_envs)(
+            *parallel.place(per_env, self._split_envs))
+
     def reset_envs(self, rng: jax.Array):
-        return jax.jit(self._reset)(jax.random.split(rng, self.config.ppo.num_envs))
+        return self.map_envs(self.env.reset, jax.random.split(rng, self.config.ppo.num_envs))
 
     # --- acting -------------------------------------------------------------------------------
     def policy(self, state: TrainingState, deterministic: bool = True):
@@ -139,23 +164,41 @@ class Trainer:
         return act
 
     def _rollout(self, state: TrainingState, env_state, rng):
+        """(last env state, records [T, B, ...]) of `unroll_length` steps; each device steps its
+        own envs (`jax.shard_map`), with no communication between devices."""
         dist = self.networks.parametric_action_distribution
-        info = dict(env_state.info)
-        info["iteration"] = jnp.full_like(info["iteration"], state.iteration)
-        env_state = env_state.replace(info=info)
+        num_envs, action_size = self.config.ppo.num_envs, self.env.action_size
 
-        def one_step(env_state, key):
-            logits = self.networks.policy_network.apply(state.normalizer, state.policy_params,
-                                                        env_state.obs)
-            action = dist.sample_no_postprocessing(logits, key)
-            next_state = self._step(env_state, dist.postprocess(action))
-            record = dict(obs=env_state.obs, action=action, old_log_prob=dist.log_prob(logits, action),
-                          old_loc=logits[0], old_scale=logits[1], reward=next_state.reward,
-                          done=next_state.done, metrics=next_state.metrics)
-            return next_state, record
+        def on_device(state, env_state, keys):
+            info = dict(env_state.info)
+            info["iteration"] = jnp.full_like(info["iteration"], state.iteration)
+            env_state = env_state.replace(info=info)
+            local_envs = env_state.obs.shape[0]
+            first = jax.lax.axis_index(parallel.AXIS) * local_envs
+
+            def one_step(env_state, key):
+                logits = self.networks.policy_network.apply(state.normalizer, state.policy_params,
+                                                            env_state.obs)
+                # Noise for every env, of which this device takes its slice: the actions do not
+                # depend on how the envs are split (the Gaussian sample of Brax's distribution).
+                noise = jax.lax.dynamic_slice_in_dim(
+                    jax.random.normal(key, (num_envs, action_size)), first, local_envs)
+                action = logits[0] + logits[1] * noise
+                next_state = self._step(env_state, dist.postprocess(action))
+                record = dict(obs=env_state.obs, action=action,
+                              old_log_prob=dist.log_prob(logits, action), old_loc=logits[0],
+                              old_scale=logits[1], reward=next_state.reward, done=next_state.done,
+                              metrics=next_state.metrics)
+                return next_state, record
+
+            return jax.lax.scan(one_step, env_state, keys)
 
         keys = jax.random.split(rng, self.config.ppo.unroll_length)
-        return jax.lax.scan(one_step, env_state, keys)
+        return jax.shard_map(
+            on_device, mesh=self.mesh, in_specs=(parallel.REPLICATED, parallel.ENVS,
+                                                 parallel.REPLICATED),
+            out_specs=(parallel.ENVS, parallel.ENVS_AFTER_TIME), check_vma=False,
+        )(state, env_state, keys)
 
     # --- learning -----------------------------------------------------------------------------
     def _loss(self, params, state, batch, rng):
@@ -226,14 +269,17 @@ class Trainer:
         samples = dict(obs=data["obs"], action=data["action"], old_log_prob=data["old_log_prob"],
                        old_loc=data["old_loc"], old_scale=data["old_scale"], advantage=advantage,
                        target_value=target_value, old_value=values)
-        samples = jax.tree_util.tree_map(lambda x: x.reshape((-1,) + x.shape[2:]), samples)
+        # Env-major [B * T, ...]: each device's envs stay one contiguous block.
+        samples = jax.tree_util.tree_map(
+            lambda x: self._split(x.swapaxes(0, 1).reshape((-1,) + x.shape[2:]), 0), samples)
         n = p.num_envs * p.unroll_length
 
         def epoch(state, key):
             permutation_key, loss_key = jax.random.split(key)
             order = jax.random.permutation(permutation_key, n)
             minibatches = jax.tree_util.tree_map(
-                lambda x: x[order].reshape((p.num_minibatches, -1) + x.shape[1:]), samples)
+                lambda x: self._split(x[order].reshape((p.num_minibatches, -1) + x.shape[1:]), 1),
+                samples)
             return jax.lax.scan(
                 lambda s, mb_key: self._minibatch_step(s, mb_key[0], mb_key[1]), state,
                 (minibatches, jax.random.split(loss_key, p.num_minibatches)))
@@ -245,6 +291,10 @@ class Trainer:
         metrics["learning_rate"] = state.learning_rate
         metrics["action_std"] = jnp.mean(data["old_scale"])
         return state, env_state, metrics
+
+    def _split(self, x, axis: int):
+        """`x` with its axis `axis` split over the devices (each computes its part of a gradient)."""
+        return jax.lax.with_sharding_constraint(x, parallel.split_envs(self.mesh, axis))
 
     def _rollout_metrics(self, data, intrinsic) -> dict:
         done = data["done"]

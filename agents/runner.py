@@ -21,7 +21,7 @@ from absl import logging as absl_logging
 from ml_collections import config_dict
 
 import envs
-from agents import checkpoint
+from agents import checkpoint, parallel
 from agents.ppo import Trainer
 from envs import curriculum
 
@@ -32,22 +32,25 @@ def _curriculum_state(env_state) -> dict:
 
 def _start_envs(trainer: Trainer, rng, saved: dict | None):
     """Fresh envs, on the saved bands (resume) or the initial ones; with the saved baseline."""
-    env = trainer.env
     num_envs = trainer.config.ppo.num_envs
     keys = jax.random.split(rng, num_envs)
     if saved is None:
         return trainer.reset_envs(rng)
-    bands = jnp.asarray(saved["band"])
+    bands = jnp.asarray(parallel.to_host(saved["band"]))
     if bands.shape != (num_envs,):  # another env count: draw bands from the saved histogram
         bands = jax.random.choice(rng, bands, (num_envs,))
-    state = jax.jit(jax.vmap(env.reset_on_band))(keys, bands.astype(jnp.int32))
-    return _with_baseline(state, saved["random_baseline"])
+    state = trainer.map_envs(trainer.env.reset_on_band, keys, bands.astype(jnp.int32))
+    return _with_baseline(trainer, state, parallel.to_host(saved["random_baseline"]))
 
 
-def _with_baseline(env_state, baseline):
-    info = dict(env_state.info)
-    info["random_baseline"] = jnp.broadcast_to(jnp.asarray(baseline), info["random_baseline"].shape)
-    return env_state.replace(info=info)
+def _with_baseline(trainer: Trainer, env_state, baseline):
+    baseline = np.asarray(baseline)
+
+    def one_env(env_state):
+        info = dict(env_state.info)
+        info["random_baseline"] = jnp.broadcast_to(baseline, info["random_baseline"].shape)
+        return env_state.replace(info=info)
+    return trainer.map_envs(one_env, env_state)
 
 
 def _format_eta(seconds: float) -> str:
@@ -87,7 +90,11 @@ def initial_state_from(init: str, trainer: Trainer, state, meta_expected: dict):
 
 
 def checkpoint_template(state, meta: dict) -> dict:
-    """The structure a run saves, {"training", "curriculum"}, sized by the saved run's `meta`."""
+    """The structure a run saves, {"training", "curriculum"}, sized by the saved run's `meta`.
+
+    Arrays are restored with the template's shardings: `state`'s, and single-device arrays for the
+    curriculum (each process reads the whole of it).
+    """
     terrain = meta["config"]["env"]["terrain"]
     num_bands = 1 if terrain["name"] == "flat" else len(terrain["levels"])
     return {"training": state,
@@ -99,40 +106,48 @@ def run(config: config_dict.ConfigDict, workdir: str | pathlib.Path, init: str |
         log=print) -> dict:
     """Trains `config` in `workdir` (resuming if it holds checkpoints); returns the last metrics."""
     absl_logging.set_verbosity(absl_logging.WARNING)  # orbax logs every save step at INFO
+    parallel.initialize_distributed(config.parallel)
+    main_process = jax.process_index() == 0
+    if not main_process:
+        log = lambda *args: None  # noqa: E731  (one process reports)
     workdir = pathlib.Path(workdir)
     workdir.mkdir(parents=True, exist_ok=True)
+    mesh = parallel.make_mesh(config.parallel.num_devices)
     env = envs.make(config.env_name, config.env)
-    trainer = Trainer(env, config)
+    trainer = Trainer(env, config, mesh)
     meta = checkpoint.meta_of(config, env.observation_size, env.action_size)
     ckpt_dir = workdir / "checkpoints"
     mngr = checkpoint.manager(ckpt_dir, config.run.max_checkpoints)
     rng = jax.random.PRNGKey(config.run.seed)
     init_key, env_key, calibration_key, rng = jax.random.split(rng, 4)
-    state = trainer.init(init_key)
+    state = trainer.place(trainer.init(init_key))
 
     if mngr.latest_step() is not None:
         step, saved_meta = checkpoint.read_meta(ckpt_dir)
         checkpoint.check_compatible(saved_meta, meta, str(ckpt_dir))
         _, restored, _ = checkpoint.restore(ckpt_dir, checkpoint_template(state, saved_meta), step)
-        state = restored["training"]
+        state = trainer.place(restored["training"])
         env_state = _start_envs(trainer, env_key, restored["curriculum"])
         rng = jax.random.fold_in(rng, int(state.iteration))
         log(f"resumed {ckpt_dir} at iteration {int(state.iteration)}")
     else:
         if init is not None:
             state, init_step = initial_state_from(init, trainer, state, meta)
+            state = trainer.place(state)
             log(f"initialised actor, critic, normalizer and RND from {init} (iteration {init_step})")
         env_state = trainer.reset_envs(env_key)
         if config.env.curriculum.mode == "relaxed":
             start = time.time()
             baseline = jax.jit(curriculum.measure_random_baseline, static_argnums=(0, 1))(
                 env, config.run.calibration_envs, calibration_key)
-            env_state = _with_baseline(env_state, baseline)
+            env_state = _with_baseline(trainer, env_state, baseline)
             log(f"random-action baseline per band (remaining distance ratio): "
                 f"{np.round(np.asarray(baseline), 3).tolist()} ({time.time() - start:.0f} s)")
 
-    writer = _tensorboard(workdir)
-    metrics_file = open(workdir / "metrics.jsonl", "a")
+    log(f"training on {mesh.size} {mesh.devices.flat[0].platform} device(s), "
+        f"{config.ppo.num_envs // mesh.size} envs each")
+    writer = _tensorboard(workdir) if main_process else None
+    metrics_file = open(workdir / "metrics.jsonl", "a") if main_process else None
     total = config.run.num_iterations
     start_iteration = int(state.iteration)
     started = time.time()
@@ -147,8 +162,9 @@ def run(config: config_dict.ConfigDict, workdir: str | pathlib.Path, init: str |
             metrics.update(iteration=iteration + 1, env_steps=int(state.env_steps),
                            steps_per_second=config.ppo.num_envs * config.ppo.unroll_length / seconds,
                            wall_time=time.time() - started)
-            metrics_file.write(json.dumps(metrics) + "\n")
-            metrics_file.flush()
+            if metrics_file is not None:
+                metrics_file.write(json.dumps(metrics) + "\n")
+                metrics_file.flush()
             if writer is not None:
                 for key, value in metrics.items():
                     if isinstance(value, float):
@@ -182,7 +198,8 @@ def run(config: config_dict.ConfigDict, workdir: str | pathlib.Path, init: str |
         raise
     finally:
         mngr.wait_until_finished()
-        metrics_file.close()
+        if metrics_file is not None:
+            metrics_file.close()
         if writer is not None:
             writer.close()
     return metrics

@@ -5,7 +5,7 @@ from __future__ import annotations
 from ml_collections import config_dict
 
 import envs
-from agents import ppo
+from agents import parallel, ppo
 
 # Ablation and size variants, combinable with commas: `configs/se.py:tiny,no_curiosity`.
 VARIANTS = ("proposed", "no_curriculum", "no_curiosity", "no_augmentation", "velocity", "tiny")
@@ -22,6 +22,7 @@ def base_config(env_name: str = "navigation") -> config_dict.ConfigDict:
         # Stop (and save) once this much wall-clock time has passed in the loop; 0: no limit.
         # For time-boxed machines: the next start with the same workdir resumes.
         time_limit_minutes=0.0))
+    config.parallel = parallel.default_config()
     return config
 
 

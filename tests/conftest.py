@@ -1,9 +1,20 @@
-"""Shared fixtures: models are compiled once per session to keep the CPU suite fast."""
+"""Shared fixtures: models are compiled once per session to keep the CPU suite fast.
+
+The suite sees two (fake) CPU devices, so every run of the run scripts here trains data-parallel
+(they use every visible device by default); the trainer alone uses one unless given a mesh.
+"""
 
 from __future__ import annotations
 
+import os
 import pathlib
 import sys
+
+# Before JAX starts: nothing imports it ahead of this file.
+FAKE_DEVICES = 2
+if "xla_force_host_platform_device_count" not in os.environ.get("XLA_FLAGS", ""):
+    os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") +
+                               f" --xla_force_host_platform_device_count={FAKE_DEVICES}").strip()
 
 import pytest
 

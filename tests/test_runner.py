@@ -36,7 +36,8 @@ def test_tiny_generalist_trains_logs_checkpoints_and_resumes(tiny_generalist):
     more = []
     runner.run(config, workdir, log=more.append)
     assert more[0] == f"resumed {workdir / 'checkpoints'} at iteration 3"
-    assert more[1].split(" |")[0] == "it 4/6" and more[2].startswith("time limit")
+    assert more[1] == "training on 2 cpu device(s), 4 envs each"  # conftest's fake devices
+    assert more[2].split(" |")[0] == "it 4/6" and more[3].startswith("time limit")
     assert "4" in {p.name for p in (workdir / "checkpoints").iterdir()}
 
 
@@ -118,3 +119,16 @@ def test_evaluate_and_render_a_tiny_generalist(tiny_generalist, tmp_path):
         env=dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "osmesa")))
     assert result.returncode == 0, result.stderr[-2000:]
     assert out.read_bytes()[:6] == b"GIF89a" and "frames" in result.stdout
+
+
+def test_training_curves_of_the_tiny_generalist(tiny_generalist, tmp_path):
+    import plot_training
+
+    generalist, _ = tiny_generalist
+    records = plot_training.read_metrics(generalist)
+    assert [r["iteration"] for r in records] == sorted({r["iteration"] for r in records})
+    out = plot_training.main(["--runs", str(generalist), str(generalist / "metrics.jsonl"),
+                              "--labels", "a", "b", "--out", str(tmp_path / "curves.png")])
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 20000
+    with pytest.raises(FileNotFoundError, match="no metrics file"):
+        plot_training.read_metrics(tmp_path / "nothing")
