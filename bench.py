@@ -2,6 +2,7 @@
 
     python bench.py [--envs 1024 4096 8192] [--steps 100] [--train] [--out FILE]
     python bench.py --scaling 1 2 4 --envs 4096 --out results/scaling.json   # several GPUs
+    python bench.py --train --envs 8192 --set env.sim.ls_iterations=4 --out results/v.json  # a variant
 
 (a) `physics`: `decimation` x `mjx.step` per env step, under the PD law holding the default pose,
     vmapped over the batch: what one control step of simulation costs with nothing else.
@@ -13,13 +14,15 @@
     agents/parallel.py), with the speed-up over the first count.
 
 Both start from the env's reset states on the Stones-Everywhere grid and run `--steps` steps inside
-one `jax.lax.scan`; the time excludes compilation (one warm-up call first). Writes a JSON with the
-device, versions, date and numbers.
+one `jax.lax.scan`; the time excludes compilation (one warm-up call first). `--set KEY=VALUE`
+(repeatable) changes configs/se.py's values, for timing variants (solver iterations, decimation,
+...). Writes a JSON with the device, versions, date, the overrides and the numbers.
 """
 
 from __future__ import annotations
 
 import argparse
+import ast
 import datetime
 import json
 import pathlib
@@ -29,6 +32,8 @@ import jax
 import jax.numpy as jnp
 import mujoco
 from mujoco import mjx
+
+from ml_collections import config_dict
 
 import envs
 from envs import anymal_d
@@ -77,14 +82,13 @@ def bench_env(env, num_envs: int, steps: int, seed: int = 0) -> dict:
             "env_over_physics_time": env_s / physics_s}
 
 
-def bench_train(env, num_envs: int, num_devices: int = 1, seed: int = 0) -> dict:
+def bench_train(env, config, num_envs: int, num_devices: int = 1, seed: int = 0) -> dict:
     """Env-steps/s of whole training iterations (the second and third, after compilation), the
     envs split over `num_devices` devices."""
     from agents import parallel
     from agents.ppo import Trainer
-    from configs import se
 
-    config = se.get_config()
+    config = config_dict.ConfigDict(config.to_dict())
     config.ppo.num_envs = num_envs
     trainer = Trainer(env, config, parallel.make_mesh(num_devices))
     state = trainer.place(trainer.init(jax.random.PRNGKey(seed)))
@@ -100,7 +104,32 @@ def bench_train(env, num_envs: int, num_devices: int = 1, seed: int = 0) -> dict
             "train_steps_per_s": num_envs * config.ppo.unroll_length / seconds}
 
 
-def main():
+def apply_overrides(config: config_dict.ConfigDict, pairs) -> config_dict.ConfigDict:
+    """`config` with each "dotted.key=value" of `pairs` set (values as Python literals)."""
+    for pair in pairs:
+        key, sep, text = pair.partition("=")
+        if not sep:
+            raise ValueError(f"--set takes KEY=VALUE, got {pair!r}")
+        *parents, leaf = key.split(".")
+        node = config
+        try:
+            for name in parents:
+                node = node[name]
+            node[leaf]  # noqa: B018  (must exist)
+        except (KeyError, TypeError):
+            raise ValueError(f"--set {pair!r}: the config has no key {key!r}") from None
+        try:
+            value = ast.literal_eval(text)
+        except (ValueError, SyntaxError):
+            value = text
+        try:
+            node[leaf] = value
+        except TypeError as error:
+            raise ValueError(f"--set {pair!r}: {error}") from None
+    return config
+
+
+def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     parser.add_argument("--envs", type=int, nargs="+", default=[1024, 4096, 8192])
     parser.add_argument("--steps", type=int, default=100)
@@ -108,27 +137,34 @@ def main():
     parser.add_argument("--scaling", type=int, nargs="+", metavar="DEVICES",
                         help="instead: time training on these device counts, each with --envs[0] "
                              "envs per device")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a value of configs/se.py, e.g. env.sim.iterations=2")
     parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("results/bench_env.json"))
-    args = parser.parse_args()
-    config = envs.default_config("navigation")
-    env = envs.make("navigation", config)
+    args = parser.parse_args(argv)
+    from configs import se
+    try:
+        train_config = apply_overrides(se.get_config(), args.set)
+    except ValueError as error:
+        parser.error(str(error))
+    config = train_config.env
+    env = envs.make(train_config.env_name, config)
     device = jax.devices()[0]
     report = {
         "date": datetime.date.today().isoformat(), "device": device.device_kind,
         "platform": device.platform, "jax": jax.__version__, "mujoco": mujoco.__version__,
         "terrain": f"{config.terrain.name} grid {env.grid.heights.shape}, "
                    f"{config.terrain.resolution} m",
-        "sim": config.sim.to_dict(), "results": []}
+        "sim": config.sim.to_dict(), "overrides": args.set, "results": []}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     if args.scaling:
-        return bench_scaling(env, args.envs[0], args.scaling, report, args.out)
+        return bench_scaling(env, train_config, args.envs[0], args.scaling, report, args.out)
     print(f"{'envs':>7} {'physics steps/s':>16} {'env steps/s':>12} {'env/physics time':>17}")
     for num_envs in args.envs:
         row = bench_env(env, num_envs, args.steps)
         print(f"{num_envs:>7} {row['physics_steps_per_s']:>16,.0f} {row['env_steps_per_s']:>12,.0f} "
               f"{row['env_over_physics_time']:>17.3f}", flush=True)
         if args.train:
-            row.update(bench_train(env, num_envs))
+            row.update(bench_train(env, train_config, num_envs))
             row["train_over_physics_rate"] = row["train_steps_per_s"] / row["physics_steps_per_s"]
             print(f"{'':>7} training iteration: {row['train_steps_per_s']:,.0f} env-steps/s "
                   f"({row['train_over_physics_rate']:.2f} x physics)", flush=True)
@@ -137,13 +173,14 @@ def main():
     print(args.out)
 
 
-def bench_scaling(env, envs_per_device: int, device_counts, report: dict, out: pathlib.Path):
+def bench_scaling(env, config, envs_per_device: int, device_counts, report: dict,
+                  out: pathlib.Path):
     """Training env-steps/s on each device count at the same envs per device; speed-up vs the first."""
     report.update(envs_per_device=envs_per_device, visible_devices=jax.device_count())
     print(f"{'devices':>7} {'envs':>7} {'train steps/s':>14} {'speed-up':>9}")
     for num_devices in device_counts:
         row = dict(num_devices=num_devices, num_envs=envs_per_device * num_devices,
-                   **bench_train(env, envs_per_device * num_devices, num_devices))
+                   **bench_train(env, config, envs_per_device * num_devices, num_devices))
         row["speedup"] = row["train_steps_per_s"] / (report["results"] or [row])[0]["train_steps_per_s"]
         print(f"{num_devices:>7} {row['num_envs']:>7} {row['train_steps_per_s']:>14,.0f} "
               f"{row['speedup']:>9.2f}", flush=True)
