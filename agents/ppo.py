@@ -92,16 +92,16 @@ class Trainer:
         self.config = config
         self.mesh = parallel.make_mesh(1) if mesh is None else mesh
         p = config.ppo
-        devices = self.mesh.size
-        if p.num_envs % devices or (p.num_envs * p.unroll_length // p.num_minibatches) % devices:
-            raise ValueError(f"ppo.num_envs = {p.num_envs} (and each minibatch) must split evenly "
-                             f"over {devices} devices")
         if p.schedule not in ("adaptive", "fixed"):
             raise ValueError(f"ppo.schedule must be 'adaptive' or 'fixed', got {p.schedule!r}")
         batch = p.num_envs * p.unroll_length
         if batch % p.num_minibatches:
             raise ValueError(f"num_envs * unroll_length = {batch} is not divisible by "
                              f"num_minibatches = {p.num_minibatches}")
+        devices = self.mesh.size
+        if p.num_envs % devices or (batch // p.num_minibatches) % devices:
+            raise ValueError(f"ppo.num_envs = {p.num_envs} (and each minibatch) must split evenly "
+                             f"over {devices} devices")
         unknown = set(config.augment.mirrors) - set(augment.MIRRORS)
         if unknown:
             raise ValueError(f"unknown mirrors {sorted(unknown)}; expected some of {augment.MIRRORS}")

@@ -30,27 +30,29 @@ def _curriculum_state(env_state) -> dict:
     return {"band": env_state.info["band"], "random_baseline": env_state.info["random_baseline"][0]}
 
 
-def _start_envs(trainer: Trainer, rng, saved: dict | None):
-    """Fresh envs, on the saved bands (resume) or the initial ones; with the saved baseline."""
+def _start_envs(trainer: Trainer, rng, bands=None, random_baseline=None):
+    """Fresh envs on `bands` (resume; a saved band array of any length) or the env's initial ones,
+    carrying the curriculum's `random_baseline` when given; one pass over the envs."""
+    env = trainer.env
     num_envs = trainer.config.ppo.num_envs
     keys = jax.random.split(rng, num_envs)
-    if saved is None:
-        return trainer.reset_envs(rng)
-    bands = jnp.asarray(parallel.to_host(saved["band"]))
-    if bands.shape != (num_envs,):  # another env count: draw bands from the saved histogram
-        bands = jax.random.choice(rng, bands, (num_envs,))
-    state = trainer.map_envs(trainer.env.reset_on_band, keys, bands.astype(jnp.int32))
-    return _with_baseline(trainer, state, parallel.to_host(saved["random_baseline"]))
+    if bands is None:
+        reset, per_env = env.reset, (keys,)
+    else:
+        bands = jnp.asarray(bands)
+        if bands.shape != (num_envs,):  # another env count: draw bands from the saved histogram
+            bands = jax.random.choice(rng, bands, (num_envs,))
+        reset, per_env = env.reset_on_band, (keys, bands.astype(jnp.int32))
+    baseline = None if random_baseline is None else np.asarray(random_baseline)
 
-
-def _with_baseline(trainer: Trainer, env_state, baseline):
-    baseline = np.asarray(baseline)
-
-    def one_env(env_state):
-        info = dict(env_state.info)
+    def one_env(*args):
+        state = reset(*args)
+        if baseline is None:
+            return state
+        info = dict(state.info)
         info["random_baseline"] = jnp.broadcast_to(baseline, info["random_baseline"].shape)
-        return env_state.replace(info=info)
-    return trainer.map_envs(one_env, env_state)
+        return state.replace(info=info)
+    return trainer.map_envs(one_env, *per_env)
 
 
 def _format_eta(seconds: float) -> str:
@@ -127,7 +129,8 @@ def run(config: config_dict.ConfigDict, workdir: str | pathlib.Path, init: str |
         checkpoint.check_compatible(saved_meta, meta, str(ckpt_dir))
         _, restored, _ = checkpoint.restore(ckpt_dir, checkpoint_template(state, saved_meta), step)
         state = trainer.place(restored["training"])
-        env_state = _start_envs(trainer, env_key, restored["curriculum"])
+        saved = parallel.to_host(restored["curriculum"])
+        env_state = _start_envs(trainer, env_key, saved["band"], saved["random_baseline"])
         rng = jax.random.fold_in(rng, int(state.iteration))
         log(f"resumed {ckpt_dir} at iteration {int(state.iteration)}")
     else:
@@ -135,14 +138,14 @@ def run(config: config_dict.ConfigDict, workdir: str | pathlib.Path, init: str |
             state, init_step = initial_state_from(init, trainer, state, meta)
             state = trainer.place(state)
             log(f"initialised actor, critic, normalizer and RND from {init} (iteration {init_step})")
-        env_state = trainer.reset_envs(env_key)
+        baseline = None
         if config.env.curriculum.mode == "relaxed":
             start = time.time()
             baseline = jax.jit(curriculum.measure_random_baseline, static_argnums=(0, 1))(
                 env, config.run.calibration_envs, calibration_key)
-            env_state = _with_baseline(trainer, env_state, baseline)
             log(f"random-action baseline per band (remaining distance ratio): "
                 f"{np.round(np.asarray(baseline), 3).tolist()} ({time.time() - start:.0f} s)")
+        env_state = _start_envs(trainer, env_key, random_baseline=baseline)
 
     log(f"training on {mesh.size} {mesh.devices.flat[0].platform} device(s), "
         f"{config.ppo.num_envs // mesh.size} envs each")
