@@ -3,12 +3,13 @@
 An iteration (`Trainer.iteration`, jitted whole):
   1. roll the batched env out for `unroll_length` steps with the current policy (`jax.lax.scan`);
   2. add the intrinsic reward `rnd.reward_weight * dt * RND error(s, a)` to the env's reward;
-  3. update the observation normalizer (Brax's running statistics) with the rollout;
-  4. values of every step and of the last observation; GAE advantages and returns (Brax's
+  3. values of every step and of the last observation; GAE advantages and returns (Brax's
      `compute_gae`; a finite-horizon time-out is terminal, the observation holds the time left);
-  5. `num_epochs` passes over the rollout in `num_minibatches` shuffled minibatches (`jax.lax.scan`),
+  4. `num_epochs` passes over the rollout in `num_minibatches` shuffled minibatches (`jax.lax.scan`),
      each augmented 4x by the env's mirrors, one Adam step on PPO loss + `rnd.loss_weight` x RND
-     predictor loss; the learning rate adapts to the policy's KL (rsl_rl's rule) or stays fixed.
+     predictor loss; the learning rate adapts to the policy's KL (rsl_rl's rule) or stays fixed;
+  5. update the observation normalizer (Brax's running statistics) with the rollout, after the
+     epochs, so the loss sees the policy that acted.
 
 The trainer knows nothing about robots: it uses `env.reset/step`, `env.mirror_observation/action`,
 and `env.dt` (to express the intrinsic reward as a rate, like the env's reward terms).
@@ -35,6 +36,7 @@ from agents import augment, losses, networks, parallel, rnd
 
 EPISODE_METRICS_PREFIX = "sum/"
 EPISODE_METRICS = ("success", "distance", "distance_ratio", "episode_time", "fell", "blowup")
+MATMUL_PRECISIONS = ("default", "tensorfloat32", "bfloat16", "float32")
 
 
 def default_config() -> config_dict.ConfigDict:
@@ -45,7 +47,10 @@ def default_config() -> config_dict.ConfigDict:
                  value_clip=True, value_loss_coef=1.0, entropy_coef=0.005, discount=0.99,
                  gae_lambda=0.95, max_grad_norm=1.0, normalize_advantage=True,
                  policy_hidden_sizes=(512, 256, 128), value_hidden_sizes=(512, 256, 128),
-                 activation="elu", init_noise_std=1.0),
+                 activation="elu", init_noise_std=1.0,
+                 # Precision of the learning step's matmuls (networks, RND); the physics keeps
+                 # its own. "bfloat16" trades accuracy of the gradient for speed on GPUs.
+                 matmul_precision="default"),
         rnd=dict(enabled=True, predictor_hidden_sizes=(128, 128), target_hidden_sizes=(256, 256),
                  output_size=16, reward_weight=1.0, loss_weight=1.0),
         augment=dict(enabled=True, mirrors=augment.MIRRORS),
@@ -102,6 +107,9 @@ class Trainer:
         if p.num_envs % devices or (batch // p.num_minibatches) % devices:
             raise ValueError(f"ppo.num_envs = {p.num_envs} (and each minibatch) must split evenly "
                              f"over {devices} devices")
+        if p.matmul_precision not in MATMUL_PRECISIONS:
+            raise ValueError(f"ppo.matmul_precision must be one of {MATMUL_PRECISIONS}, got "
+                             f"{p.matmul_precision!r}")
         unknown = set(config.augment.mirrors) - set(augment.MIRRORS)
         if unknown:
             raise ValueError(f"unknown mirrors {sorted(unknown)}; expected some of {augment.MIRRORS}")
@@ -128,6 +136,9 @@ class Trainer:
         predictor, target = self.rnd.init(rnd_key)
         normalizer = running_statistics.init_state(
             jax.ShapeDtypeStruct((self.env.observation_size,), jnp.float32))
+        # Brax keeps `std_eps` a Python float, which comes back from the first iteration as an
+        # array: the second iteration compiled again (30 s on the H100).
+        normalizer = normalizer.replace(std_eps=jnp.asarray(normalizer.std_eps, jnp.float32))
         return TrainingState(
             policy_params=policy, value_params=value, rnd_predictor_params=predictor,
             rnd_target_params=target, normalizer=normalizer,
@@ -257,8 +268,11 @@ class Trainer:
                 data["obs"], data["action"])
         rewards = data["reward"] + intrinsic
 
-        normalizer = running_statistics.update(state.normalizer, data["obs"])
-        state = state.replace(normalizer=normalizer)
+        # The loss uses the statistics the rollout acted with, and this rollout's observations
+        # enter them after the epochs: updated first (as Brax does), they moved the policy before
+        # any gradient step, the old/new KL was 7.8 in the first iteration of an H100 run and the
+        # adaptive schedule held the learning rate at its floor.
+        normalizer = state.normalizer
         values = self.networks.value_network.apply(normalizer, state.value_params, data["obs"])
         bootstrap = self.networks.value_network.apply(normalizer, state.value_params, env_state.obs)
         target_value, advantage = gae(rewards, values, data["done"], bootstrap,
@@ -284,8 +298,10 @@ class Trainer:
                 lambda s, mb_key: self._minibatch_step(s, mb_key[0], mb_key[1]), state,
                 (minibatches, jax.random.split(loss_key, p.num_minibatches)))
 
-        state, parts = jax.lax.scan(epoch, state, jax.random.split(epochs_key, p.num_epochs))
-        state = state.replace(iteration=state.iteration + 1, env_steps=state.env_steps + n)
+        with jax.default_matmul_precision(p.matmul_precision):
+            state, parts = jax.lax.scan(epoch, state, jax.random.split(epochs_key, p.num_epochs))
+        state = state.replace(normalizer=running_statistics.update(normalizer, data["obs"]),
+                              iteration=state.iteration + 1, env_steps=state.env_steps + n)
         metrics = {f"loss/{k}": jnp.mean(v) for k, v in parts.items()}
         metrics.update(self._rollout_metrics(data, intrinsic))
         metrics["learning_rate"] = state.learning_rate

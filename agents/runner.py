@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import math
 import pathlib
+import signal
 import time
 
 import jax
@@ -104,6 +105,17 @@ def checkpoint_template(state, meta: dict) -> dict:
                            "random_baseline": jnp.zeros(num_bands)}}
 
 
+def _stop_on_sigterm():
+    """Makes SIGTERM stop the run as Ctrl-C does (save, then raise KeyboardInterrupt): a run started
+    in the background (`setsid nohup ... &`) ignores SIGINT. Returns the previous handler."""
+    def handler(signum, frame):
+        raise KeyboardInterrupt(f"signal {signum}")
+    try:
+        return signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread: leave signals alone
+        return None
+
+
 def run(config: config_dict.ConfigDict, workdir: str | pathlib.Path, init: str | None = None,
         log=print) -> dict:
     """Trains `config` in `workdir` (resuming if it holds checkpoints); returns the last metrics."""
@@ -155,6 +167,7 @@ def run(config: config_dict.ConfigDict, workdir: str | pathlib.Path, init: str |
     start_iteration = int(state.iteration)
     started = time.time()
     metrics = {}
+    previous_sigterm = _stop_on_sigterm()
     try:
         for iteration in range(start_iteration, total):
             iteration_key = jax.random.fold_in(rng, iteration)
@@ -173,6 +186,9 @@ def run(config: config_dict.ConfigDict, workdir: str | pathlib.Path, init: str |
                     if isinstance(value, float):
                         writer.add_scalar(key, value, iteration + 1)
             done = iteration + 1 - start_iteration
+            if done == 2 and trainer.iteration._cache_size() > 1:
+                log("warning: the second iteration compiled again (a state leaf changed type or "
+                    "sharding); the timings include compilation")
             eta = (time.time() - started) / done * (total - iteration - 1)
             log(f"it {iteration + 1}/{total} | steps {metrics['env_steps'] / 1e6:.2f}M | "
                 f"{metrics['steps_per_second'] / 1e3:.0f}k steps/s | "
@@ -203,6 +219,8 @@ def run(config: config_dict.ConfigDict, workdir: str | pathlib.Path, init: str |
                             wait=True)
         raise
     finally:
+        if previous_sigterm is not None:
+            signal.signal(signal.SIGTERM, previous_sigterm)
         mngr.wait_until_finished()
         if metrics_file is not None:
             metrics_file.close()

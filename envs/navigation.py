@@ -142,9 +142,9 @@ class NavigationEnv(Env):
         self._probe_sites = np.array([m.site(n).id for n in probes])
         self._probe_radii = jnp.asarray(m.site_size[self._probe_sites, 0])
         n_base, n_thigh = len(anymal_d.BASE_PROBES), len(anymal_d.THIGH_PROBES)
+        # Only the base ends an episode (legged_gym's and Isaac Lab's ANYmal rule): thighs and
+        # shanks on the terrain cost the paper's collision penalty, which presumes they touch.
         self._is_base_probe = np.arange(len(probes)) < n_base
-        self._is_thigh_probe = (np.arange(len(probes)) >= n_base) & (
-            np.arange(len(probes)) < n_base + n_thigh)
         # Probes -> leg segments (4 thighs, 4 shanks) for the collision count.
         thigh_leg = [anymal_d.LEGS.index(n[:2]) for n in anymal_d.THIGH_PROBES]
         shank_leg = [anymal_d.LEGS.index(n[:2]) for n in anymal_d.SHANK_PROBES]
@@ -217,7 +217,7 @@ class NavigationEnv(Env):
         touching = probes[:, 2] - self._probe_radii < scan.height_at(self.hmap, probes[:, :2])
         blowup = ~(jnp.all(jnp.isfinite(qpos)) & jnp.all(jnp.isfinite(qvel))
                    & (jnp.max(jnp.abs(qvel)) < c.termination.blowup_speed))
-        fell = (jnp.any(touching & (self._is_base_probe | self._is_thigh_probe))
+        fell = (jnp.any(touching & self._is_base_probe)
                 | (qpos[2] < c.termination.min_base_height) | blowup)
         time = info["step"] * self.dt
         time_out = time >= info["episode_length"] - 1e-6

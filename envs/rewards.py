@@ -1,10 +1,15 @@
 """The paper's reward table, one small function per row.
 
 Each term maps `RewardInputs` (one env, unbatched) to a scalar; `compute` scales each by its weight from
-config and by the control step `dt`, as legged_gym does for every term (the termination penalty
-included), so a term's weight is its rate per second and the tracking rewards, masked to their last
-`duration` seconds with the paper's delta_T(t0) = 1(t > T - t0) / t0, add up to their weight over an
-episode that ends at the target.
+config and by the control step `dt`, as legged_gym does, so a term's weight is its rate per second and
+the tracking rewards, masked to their last `duration` seconds with the paper's
+delta_T(t0) = 1(t > T - t0) / t0, add up to their weight over an episode that ends at the target.
+
+The termination penalty is the exception (`per_second=False`): an event, charged its weight once.
+Scaled by dt it would be -200 x 0.02 = -4, less than what 7 s of standing costs under "Don't wait"
+alone (-1/s), so falling at once is the best return a policy that cannot yet walk can get: in the
+H100 run of 2026-12-14 (results/train_attempt2_h100_learned_to_fall.log) every episode ended in
+a fall within 0.23 s after 800 iterations, shorter than with zero actions.
 
 Masks (appendix table): delta_T(t0) duration mask, delta_p(d0) = 1(|p - p*| < d0) position mask,
 delta_psi(theta0) = 1(|psi - psi*| < theta0) heading mask.
@@ -178,7 +183,7 @@ def default_config() -> config_dict.ConfigDict:
     return config_dict.ConfigDict(dict(
         position_tracking=dict(weight=10.0, duration=2.0),
         heading_tracking=dict(weight=5.0, radius=2.0, duration=4.0),
-        termination=dict(weight=-200.0),
+        termination=dict(weight=-200.0, per_second=False),
         collision=dict(weight=-1.0),
         joint_velocity=dict(weight=-0.001),
         joint_velocity_limit=dict(weight=-1.0, fraction=0.9),
@@ -199,9 +204,11 @@ def default_config() -> config_dict.ConfigDict:
 
 def compute(x: RewardInputs, config: config_dict.ConfigDict, dt: float,
             terms=TERMS) -> dict[str, jax.Array]:
-    """Each configured term times its weight and `dt`: {name: scalar}. Unknown names raise."""
+    """Each configured term times its weight and `dt` (once per event for a term with
+    `per_second=False`): {name: scalar}. Unknown names raise."""
     unknown = set(config.keys()) - set(terms)
     if unknown:
         raise ValueError(f"unknown reward terms in config: {sorted(unknown)}; known: {sorted(terms)}")
-    return {name: config[name].weight * dt * terms[name](x, config[name])
+    return {name: config[name].weight * (dt if config[name].get("per_second", True) else 1.0)
+            * terms[name](x, config[name])
             for name in config.keys() if config[name].weight != 0.0}

@@ -5,6 +5,8 @@
 #   bash scripts/device_train.sh WORKDIR LOGFILE run_generalist.py --config configs/se.py ...
 # RESUME_FROM (optional): a checkpoint directory brought along in the repo; the run resumes from
 # its latest step (it is copied into WORKDIR/checkpoints when WORKDIR has none yet).
+# To stop it early and save: pkill -TERM -f 'python3 [r]un_generalist' (a background job ignores
+# SIGINT; the [r] keeps pkill from matching the shell that runs the command itself).
 set -euo pipefail
 workdir=$1 log=$2
 shift 2

@@ -107,9 +107,9 @@ def test_rnd_reward_falls_for_trained_inputs_and_stays_for_novel_ones():
 
 def _toy_config(**ppo_overrides):
     config = common.base_config("navigation")
-    config.ppo.update(num_envs=64, unroll_length=20, num_epochs=4, num_minibatches=4,
-                      policy_hidden_sizes=(32, 32), value_hidden_sizes=(32, 32),
-                      learning_rate=3e-3, entropy_coef=0.0, **ppo_overrides)
+    config.ppo.update(dict(dict(num_envs=64, unroll_length=20, num_epochs=4, num_minibatches=4,
+                                policy_hidden_sizes=(32, 32), value_hidden_sizes=(32, 32),
+                                learning_rate=3e-3, entropy_coef=0.0), **ppo_overrides))
     config.rnd.update(predictor_hidden_sizes=(16,), target_hidden_sizes=(16,), output_size=4)
     return config
 
@@ -171,18 +171,25 @@ def test_the_same_seed_gives_the_same_run():
     assert not all(np.array_equal(np.asarray(a), np.asarray(b)) for a, b in zip(run(0), run(5)))
 
 
-def test_an_iteration_returns_the_types_it_takes_so_it_compiles_once():
+def test_iterations_compile_once_and_the_loss_sees_the_policy_that_acted():
     env = PointNavigation()
-    trainer = ppo.Trainer(env, _toy_config())
-    state = trainer.init(jax.random.PRNGKey(0))
+    config = _toy_config(schedule="fixed", learning_rate=0.0)
+    config.augment.enabled = False  # mirrored samples' ratios differ from 1 by design
+    trainer = ppo.Trainer(env, config)
+    state = trainer.place(trainer.init(jax.random.PRNGKey(0)))
     env_state = trainer.reset_envs(jax.random.PRNGKey(1))
-    out_state, out_env_state, _ = jax.eval_shape(trainer._iteration, state, env_state,
-                                                 jax.random.PRNGKey(2))
-    taken = jax.tree_util.tree_leaves_with_path((state, env_state))
-    returned = jax.tree_util.tree_leaves((out_state, out_env_state))
-    assert len(taken) == len(returned)
-    for (path, a), b in zip(taken, returned):
-        if isinstance(a, jax.Array):  # Python scalars (Brax's std_eps) are static-like leaves
-            a = jax.typeof(a)
-            assert (a.shape, a.dtype, a.weak_type) == (b.shape, b.dtype, b.weak_type), \
-                jax.tree_util.keystr(path)
+    for i in range(3):
+        state, env_state, metrics = trainer.iteration(state, env_state, jax.random.PRNGKey(2 + i))
+        # No step is taken, so the policy in the loss is the one that acted: ratio 1, KL 0 (the
+        # normalizer takes the rollout in only after the epochs).
+        assert float(metrics["loss/kl"]) < 1e-6, i
+        assert float(metrics["loss/clip_fraction"]) == 0.0, i
+    assert trainer.iteration._cache_size() == 1  # the state comes back with the types it went in
+
+
+def test_bad_trainer_settings_name_the_key():
+    env = PointNavigation()
+    with pytest.raises(ValueError, match="ppo.matmul_precision must be one of"):
+        ppo.Trainer(env, _toy_config(matmul_precision="fp8"))
+    with pytest.raises(ValueError, match="ppo.schedule must be"):
+        ppo.Trainer(env, _toy_config(schedule="cosine"))

@@ -86,11 +86,30 @@ def test_a_fall_is_penalised_once(flat_env, flat_step):
     state = state.replace(pipeline_state=data.replace(qpos=data.qpos.at[2].set(0.12)))  # base on the floor
     state = flat_step(state, jnp.zeros(12))
     assert float(state.done) == 1.0 and float(state.metrics["fell"]) == 1.0
-    assert float(state.metrics["sum/termination"]) == pytest.approx(-200 * flat_env.dt)
+    assert float(state.metrics["sum/termination"]) == pytest.approx(-200.0)
     assert int(state.info["step"]) == 0  # auto-reset into a fresh episode
     for _ in range(3):
         state = flat_step(state, jnp.zeros(12))
         assert float(state.metrics["sum/termination"]) == 0.0
+
+
+def test_standing_for_the_whole_episode_beats_falling_at_once(flat_env, flat_step):
+    """The incentive the first H100 run lacked: with the termination penalty scaled by dt (-4),
+    standing still 4 m from the target (-5 s x 1/s of "Don't wait") was worse than falling."""
+    state = flat_env.reset(jax.random.PRNGKey(6))
+    info = dict(state.info)
+    info["target_pos"] = state.pipeline_state.qpos[:2] + jnp.array([4.0, 0.0])
+    state = state.replace(info=info)
+    episode_return = 0.0
+    for _ in range(flat_env.max_episode_steps):
+        state = flat_step(state, jnp.zeros(12))
+        episode_return += float(state.reward)
+        if float(state.done):
+            break
+    assert float(state.metrics["fell"]) == 0.0 and float(state.metrics["success"]) == 0.0
+    fall = flat_env.config.rewards.termination.weight
+    assert episode_return < fall * flat_env.dt  # standing: about -5, below the dt-scaled fall
+    assert fall < episode_return - 100.0  # and far above the fall as it is charged now
 
 
 def test_move_in_direction_follows_the_training_iteration(flat_env, flat_step):
@@ -156,5 +175,5 @@ def test_a_simulation_blowup_ends_the_episode_with_only_the_termination_penalty(
     assert float(state.done) == 1.0 and float(state.metrics["blowup"]) == 1.0
     assert float(state.metrics["success"]) == 0.0 and float(state.metrics["distance_ratio"]) == 1.0
     nonzero = {k: float(v) for k, v in state.metrics.items() if k.startswith("sum/") and float(v)}
-    assert nonzero == {"sum/termination": pytest.approx(-200 * flat_env.dt)}
+    assert nonzero == {"sum/termination": pytest.approx(-200.0)}
     assert float(jnp.max(jnp.abs(state.obs))) <= 100.0

@@ -51,13 +51,22 @@ def toy_runs_on_one_and_four_devices() -> dict:
         return state, env_state, metrics, devices
 
     one, four = run(1), run(NUM_FAKE_DEVICES)
-    leaves = lambda run: jax.tree_util.tree_leaves((run[0], run[1].obs, run[2]))  # noqa: E731
-    differences = [float(np.max(np.abs(np.asarray(a, np.float64) - np.asarray(b, np.float64)),
-                                initial=0.0))
-                   for a, b in zip(leaves(one), leaves(four))]
-    scales = [float(np.max(np.abs(np.asarray(a, np.float64)), initial=0.0)) for a in leaves(one)]
-    return {"devices": [sorted(one[3]), sorted(four[3])], "max_difference": max(differences),
-            "max_relative": max(d / max(s, 1e-3) for d, s in zip(differences, scales)),
+
+    def differences(tree_one, tree_four):
+        return [float(np.max(np.abs(np.asarray(a, np.float64) - np.asarray(b, np.float64)),
+                             initial=0.0))
+                for a, b in zip(jax.tree_util.tree_leaves(tree_one),
+                                jax.tree_util.tree_leaves(tree_four))]
+
+    state_one, state_four = (one[0], one[1].obs), (four[0], four[1].obs)
+    scales = [float(np.max(np.abs(np.asarray(a, np.float64)), initial=0.0))
+              for a in jax.tree_util.tree_leaves(state_one)]
+    state_differences = differences(state_one, state_four)
+    return {"devices": [sorted(one[3]), sorted(four[3])],
+            "max_difference": max(state_differences),
+            "max_relative": max(d / max(s, 1e-3) for d, s in zip(state_differences, scales)),
+            # Loss means such as the policy loss (about 0) cancel: compared absolutely.
+            "metrics_max_difference": max(differences(one[2], four[2])),
             "iterations": int(four[0].iteration), "policy_moved": float(np.max(np.abs(
                 np.asarray(four[0].policy_params["params"]["std_param"]["value"]) - 1.0)))}
 
@@ -68,4 +77,5 @@ def test_four_devices_give_the_single_device_result():
     assert result["iterations"] == 3 and result["policy_moved"] > 1e-3  # it did learn something
     # Only the order of floating-point sums differs.
     assert result["max_relative"] < 1e-4, result
+    assert result["metrics_max_difference"] < 1e-3, result
 

@@ -53,7 +53,6 @@ def test_tracking_terms():
 def test_penalties():
     x = _inputs()
     expected = {
-        "termination": -200 * 1.0,
         "collision": -1 * 2.0,
         "joint_velocity": -0.001 * 12 * 49.0,
         "joint_velocity_limit": -1 * 12 * (7.0 - 0.9 * anymal_d.VELOCITY_LIMIT),
@@ -66,6 +65,8 @@ def test_penalties():
     }
     for name, value in expected.items():
         assert _value(name, x) == pytest.approx(DT * value, rel=1e-5), name
+    # An event, not a rate: the whole weight once, whatever the control step.
+    assert _value("termination", x) == pytest.approx(-200.0)
 
 
 def test_exploration_and_target_terms():

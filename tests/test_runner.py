@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
 import subprocess
 import sys
 
@@ -26,6 +28,7 @@ def test_tiny_generalist_trains_logs_checkpoints_and_resumes(tiny_generalist):
     assert any(line.startswith("random-action baseline per band") for line in lines)
     progress = [line for line in lines if line.startswith("it ")]
     assert len(progress) == 3 and "ETA" in progress[-1] and "level" in progress[-1]
+    assert not any("compiled again" in line for line in lines)  # the real env, 2 devices
     records = [json.loads(line) for line in (workdir / "metrics.jsonl").read_text().splitlines()]
     assert [r["iteration"] for r in records] == [1, 2, 3]
     assert all(k in records[-1] for k in ("loss/rnd_loss", "reward/intrinsic_per_step",
@@ -39,6 +42,17 @@ def test_tiny_generalist_trains_logs_checkpoints_and_resumes(tiny_generalist):
     assert more[1] == "training on 2 cpu device(s), 4 envs each"  # conftest's fake devices
     assert more[2].split(" |")[0] == "it 4/6" and more[3].startswith("time limit")
     assert "4" in {p.name for p in (workdir / "checkpoints").iterdir()}
+    config.run.update(num_iterations=8, time_limit_minutes=0.0)  # stopped by SIGTERM: saves
+
+    def stop_after_five(line):
+        more.append(line)
+        if line.startswith("it 5/"):
+            os.kill(os.getpid(), signal.SIGTERM)
+    with pytest.raises(KeyboardInterrupt):
+        runner.run(config, workdir, log=stop_after_five)
+    assert more[-1] == "interrupted: saving iteration 5"
+    assert "5" in {p.name for p in (workdir / "checkpoints").iterdir()}
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # handler restored
 
 
 @pytest.mark.parametrize("module", [s2, bb, sb])
