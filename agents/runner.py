@@ -198,9 +198,10 @@ def run(config: config_dict.ConfigDict, workdir: str | pathlib.Path, init: str |
                 f"level {metrics.get('level/mean', float('nan')):.2f} "
                 f"(max {metrics.get('level/max', float('nan')):.0f}) | "
                 f"success {metrics.get('episode/success', float('nan')):.2f} | "
+                f"episode {metrics.get('episode/episode_time', float('nan')):.2f} s | "
                 f"fell {metrics.get('episode/fell', float('nan')):.2f} | "
                 f"blow-ups {metrics.get('episode/blowup', float('nan')):.3f} | "
-                f"ETA {_format_eta(eta)}")
+                f"lr {metrics['learning_rate']:.1e} | ETA {_format_eta(eta)}")
             out_of_time = (config.run.time_limit_minutes > 0 and
                            time.time() - started > 60 * config.run.time_limit_minutes)
             if (iteration + 1) % config.run.save_every == 0 or iteration + 1 == total or out_of_time:
