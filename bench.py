@@ -102,10 +102,9 @@ def bench_train(env, config, num_envs: int, num_devices: int = 1, seed: int = 0)
     seconds = (time.perf_counter() - start) / 2
     # More than one compiled version means the timed calls compiled again: the 2026-12-14 H100
     # figures (12.7k env-steps/s at 4096 envs, against 191k in the training log) were such.
-    compilations = trainer.iteration._cache_size()
-    if compilations != 1:
-        raise RuntimeError(f"the training iteration compiled {compilations} times: the timing "
-                           f"includes compilation (some state leaf changed type or sharding)")
+    if trainer.compilations != 1:
+        raise RuntimeError(f"the training iteration compiled {trainer.compilations} times: the "
+                           f"timing includes compilation (some state leaf changed type or sharding)")
     return {"train_seconds_per_iteration": seconds,
             "train_steps_per_s": num_envs * config.ppo.unroll_length / seconds}
 

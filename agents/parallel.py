@@ -66,8 +66,8 @@ def split_envs(mesh: Mesh, axis: int = 0) -> NamedSharding:
 
 
 def place(tree, sharding: NamedSharding):
-    """`tree`'s arrays laid out by `sharding`; Python scalars stay as they are (they are part of
-    the pytree's type, as Brax's `std_eps`). Across hosts each process passes the same values."""
+    """`tree`'s arrays laid out by `sharding`; other leaves (Python scalars) stay as they are.
+    Across hosts each process passes the same values."""
     def put(x):
         if isinstance(x, jax.Array) and x.sharding == sharding:
             return x

@@ -132,22 +132,26 @@ class Trainer:
     # --- state --------------------------------------------------------------------------------
     def init(self, rng: jax.Array) -> TrainingState:
         policy_key, value_key, rnd_key = jax.random.split(rng, 3)
-        # Strongly typed leaves: a weakly typed one (Brax's std init) would change type after the
-        # first update and make the second iteration compile again.
+        # Strongly typed array leaves: a weakly typed one (Brax's std init) or a Python float
+        # (the normalizer's `std_eps`) comes back from the first iteration as another type, and
+        # the second iteration compiled again (30 s on the H100).
         policy = _strongly_typed(self.networks.policy_network.init(policy_key))
         value = _strongly_typed(self.networks.value_network.init(value_key))
         predictor, target = self.rnd.init(rnd_key)
-        normalizer = running_statistics.init_state(
-            jax.ShapeDtypeStruct((self.env.observation_size,), jnp.float32))
-        # Brax keeps `std_eps` a Python float, which comes back from the first iteration as an
-        # array: the second iteration compiled again (30 s on the H100).
-        normalizer = normalizer.replace(std_eps=jnp.asarray(normalizer.std_eps, jnp.float32))
+        normalizer = _strongly_typed(running_statistics.init_state(
+            jax.ShapeDtypeStruct((self.env.observation_size,), jnp.float32)))
         return TrainingState(
             policy_params=policy, value_params=value, rnd_predictor_params=predictor,
             rnd_target_params=target, normalizer=normalizer,
             optimizer_state=self.optimizer.init((policy, value, predictor)),
             learning_rate=jnp.asarray(self.config.ppo.learning_rate, jnp.float32),
             iteration=jnp.zeros((), jnp.int32), env_steps=jnp.zeros((), jnp.int32))
+
+    @property
+    def compilations(self) -> int:
+        """How many versions of the iteration have been compiled (1 once it has run: more means
+        some state leaf came back with another type or sharding)."""
+        return self.iteration._cache_size()
 
     def place(self, state: TrainingState) -> TrainingState:
         """The training state replicated on the trainer's devices."""

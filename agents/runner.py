@@ -186,7 +186,7 @@ def run(config: config_dict.ConfigDict, workdir: str | pathlib.Path, init: str |
                     if isinstance(value, float):
                         writer.add_scalar(key, value, iteration + 1)
             done = iteration + 1 - start_iteration
-            if done == 2 and trainer.iteration._cache_size() > 1:
+            if done == 2 and trainer.compilations > 1:
                 log("warning: the second iteration compiled again (a state leaf changed type or "
                     "sharding); the timings include compilation")
             eta = (time.time() - started) / done * (total - iteration - 1)

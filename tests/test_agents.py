@@ -184,7 +184,7 @@ def test_iterations_compile_once_and_the_loss_sees_the_policy_that_acted():
         # normalizer takes the rollout in only after the epochs).
         assert float(metrics["loss/kl"]) < 1e-6, i
         assert float(metrics["loss/clip_fraction"]) == 0.0, i
-    assert trainer.iteration._cache_size() == 1  # the state comes back with the types it went in
+    assert trainer.compilations == 1  # the state comes back with the types it went in
 
 
 def test_bad_trainer_settings_name_the_key():
