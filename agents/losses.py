@@ -14,8 +14,12 @@ import jax.numpy as jnp
 
 def ppo_loss(policy_params, value_params, normalizer, batch: dict, rng: jax.Array, networks, *,
              clip_epsilon: float, value_clip: bool, value_loss_coef: float,
-             entropy_coef: float) -> tuple[jax.Array, dict]:
-    """Scalar loss and its parts."""
+             entropy_coef: float, num_original: int | None = None) -> tuple[jax.Array, dict]:
+    """Scalar loss and its parts.
+
+    `num_original`: for an augmented batch, how many leading samples are the originals; the clip
+    fraction is then reported for them and, as `clip_fraction_mirrored`, for the mirrored rest.
+    """
     dist = networks.parametric_action_distribution
     logits = networks.policy_network.apply(normalizer, policy_params, batch["obs"])
     log_prob = dist.log_prob(logits, batch["action"])
@@ -36,8 +40,12 @@ def ppo_loss(policy_params, value_params, normalizer, batch: dict, rng: jax.Arra
 
     entropy = jnp.mean(dist.entropy(logits, rng))
     total = policy_loss + value_loss_coef * value_loss - entropy_coef * entropy
-    return total, {"policy_loss": policy_loss, "value_loss": value_loss, "entropy": entropy,
-                   "clip_fraction": jnp.mean(jnp.abs(ratio - 1) > clip_epsilon)}
+    clipped = jnp.abs(ratio - 1) > clip_epsilon
+    parts = {"policy_loss": policy_loss, "value_loss": value_loss, "entropy": entropy,
+             "clip_fraction": jnp.mean(clipped[:num_original])}
+    if num_original is not None:
+        parts["clip_fraction_mirrored"] = jnp.mean(clipped[num_original:])
+    return total, parts
 
 
 def gaussian_kl(old_loc, old_scale, loc, scale) -> jax.Array:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import jax
 from brax.training.acme import running_statistics
 from brax.training.agents.ppo import networks as ppo_networks
 from flax import linen
@@ -27,3 +28,18 @@ def make_ppo_networks(observation_size: int, action_size: int,
         value_hidden_layer_sizes=tuple(config.value_hidden_sizes),
         activation=ACTIVATIONS[config.activation], distribution_type="normal",
         noise_std_type="scalar", init_noise_std=config.init_noise_std)
+
+
+def scale_mean_layer(policy_params, scale: float):
+    """The actor's params with the layer that outputs the Gaussian mean scaled by `scale` (kernel
+    and bias): the initial mean is near zero and the initial policy near symmetric.
+
+    With `noise_std_type="scalar"` Brax's actor is an MLP of hidden layers followed by one Dense
+    layer for the mean (`Dense_0`) and a separate `std_param`.
+    """
+    params = policy_params["params"]
+    if "Dense_0" not in params:
+        raise ValueError(f"expected the actor's mean layer 'Dense_0' among {sorted(params)}; "
+                         "Brax's PPO network layout has changed")
+    mean_layer = jax.tree_util.tree_map(lambda x: x * scale, params["Dense_0"])
+    return {**policy_params, "params": {**params, "Dense_0": mean_layer}}

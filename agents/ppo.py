@@ -51,6 +51,12 @@ def default_config() -> config_dict.ConfigDict:
                  gae_lambda=0.95, max_grad_norm=1.0, normalize_advantage=True,
                  policy_hidden_sizes=(512, 256, 128), value_hidden_sizes=(512, 256, 128),
                  activation="elu", init_noise_std=1.0,
+                 # The actor's mean layer starts this much smaller than Brax's init (CleanRL's
+                 # 0.01): a near-zero mean is a symmetric policy, so mirrored samples start inside
+                 # the clip range. At Brax's scale their log-ratios reached +-6..11 at the first
+                 # iteration, 95 % were clipped and the unbounded terms swamped the gradient
+                 # (episodes 0.47 s vs 1.02 s without augmentation after 12 CPU iterations).
+                 policy_output_scale=0.01,
                  # Precision of the learning step's matmuls (networks, RND); the physics keeps
                  # its own. "bfloat16" trades accuracy of the gradient for speed on GPUs.
                  matmul_precision="default"),
@@ -135,7 +141,9 @@ class Trainer:
         # Strongly typed array leaves: a weakly typed one (Brax's std init) or a Python float
         # (the normalizer's `std_eps`) comes back from the first iteration as another type, and
         # the second iteration compiled again (30 s on the H100).
-        policy = _strongly_typed(self.networks.policy_network.init(policy_key))
+        policy = networks.scale_mean_layer(self.networks.policy_network.init(policy_key),
+                                           self.config.ppo.policy_output_scale)
+        policy = _strongly_typed(policy)
         value = _strongly_typed(self.networks.value_network.init(value_key))
         predictor, target = self.rnd.init(rnd_key)
         normalizer = _strongly_typed(running_statistics.init_state(
@@ -219,13 +227,14 @@ class Trainer:
         )(state, env_state, keys)
 
     # --- learning -----------------------------------------------------------------------------
-    def _loss(self, params, state, batch, rng):
+    def _loss(self, params, state, batch, rng, num_original=None):
         policy, value, predictor = params
         p = self.config.ppo
         total, parts = losses.ppo_loss(
             policy, value, state.normalizer, batch, rng, self.networks,
             clip_epsilon=p.clip_epsilon, value_clip=p.value_clip,
-            value_loss_coef=p.value_loss_coef, entropy_coef=p.entropy_coef)
+            value_loss_coef=p.value_loss_coef, entropy_coef=p.entropy_coef,
+            num_original=num_original)
         if self.config.rnd.enabled:
             rnd_loss = self.rnd.loss(predictor, state.rnd_target_params, state.normalizer,
                                      batch["obs"], batch["action"])
@@ -240,10 +249,12 @@ class Trainer:
                                                 "target_value", "old_value")}
             batch = augment.augment(fields, self.env.mirror_observation, self.env.mirror_action,
                                     tuple(self.config.augment.mirrors))
+            num_original = minibatch["obs"].shape[0]
         else:
-            batch = minibatch
+            batch, num_original = minibatch, None
         params = (state.policy_params, state.value_params, state.rnd_predictor_params)
-        (_, parts), grads = jax.value_and_grad(self._loss, has_aux=True)(params, state, batch, rng)
+        (_, parts), grads = jax.value_and_grad(self._loss, has_aux=True)(
+            params, state, batch, rng, num_original)
         clip_state, adam_state = state.optimizer_state
         adam_state = adam_state._replace(
             hyperparams=dict(adam_state.hyperparams, learning_rate=state.learning_rate))

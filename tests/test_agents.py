@@ -193,3 +193,27 @@ def test_bad_trainer_settings_name_the_key():
         ppo.Trainer(env, _toy_config(matmul_precision="fp8"))
     with pytest.raises(ValueError, match="ppo.schedule must be"):
         ppo.Trainer(env, _toy_config(schedule="cosine"))
+
+
+@pytest.mark.parametrize("output_scale, symmetric", [(0.01, True), (1.0, False)])
+def test_the_initial_policy_is_symmetric_so_mirrored_samples_start_unclipped(
+        flat_env, output_scale, symmetric):
+    """Mirrored copies keep the original's behaviour log-probability; they are inside the clip
+    range only if the policy is (near) symmetric, as the default's small mean layer makes it.
+    At Brax's init scale (1.0) most of them were clipped at the first iteration."""
+    config = common.base_config("navigation")
+    config.ppo.policy_output_scale = output_scale
+    trainer = ppo.Trainer(flat_env, config)
+    state = trainer.init(jax.random.PRNGKey(0))
+    obs = jax.vmap(flat_env.reset)(jax.random.split(jax.random.PRNGKey(1), 64)).obs
+    obs = obs + jax.random.normal(jax.random.PRNGKey(2), obs.shape)  # states off the spawn pose
+    dist = trainer.networks.parametric_action_distribution
+    logits = trainer.networks.policy_network.apply(state.normalizer, state.policy_params, obs)
+    action = dist.sample_no_postprocessing(logits, jax.random.PRNGKey(3))
+    log_prob = dist.log_prob(logits, action)
+    for kind in augment.MIRRORS:
+        mirrored = trainer.networks.policy_network.apply(
+            state.normalizer, state.policy_params, flat_env.mirror_observation(obs, kind))
+        ratio = jnp.exp(dist.log_prob(mirrored, flat_env.mirror_action(action, kind)) - log_prob)
+        clipped = float(jnp.mean(jnp.abs(ratio - 1) > config.ppo.clip_epsilon))
+        assert (clipped == 0.0) if symmetric else (clipped > 0.5), (kind, clipped)
