@@ -5,7 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from envs import anymal_d
+from envs import anymal_d, hfield_contacts
 from terrains.grid import TerrainGrid
 from terrains import tiles
 
@@ -33,6 +33,7 @@ def build_model(grid: TerrainGrid, *, timestep: float = 0.005, iterations: int =
         launched upward (seen in 6 % of random-action steps on level 9); the feet (3 cm) are not. The
         knees' probe sites still count for the collision penalty.
     """
+    hfield_contacts.install()  # MJX's sphere-heightfield depths are bounded before any step traces
     spec = mujoco.MjSpec.from_file(str(anymal_d.XML_PATH))
     spec.option.timestep = timestep
     spec.option.iterations = iterations

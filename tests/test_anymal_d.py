@@ -142,3 +142,53 @@ def test_stands_under_pd_on_flat_ground_in_mjx(platform_model):
     # Settles on its feet: above 0.5 m, and still by the end (last 0.5 s moves under 5 mm).
     assert trajectory[-1, 2] > 0.5
     assert np.ptp(trajectory[-steps // 4:, 2]) < 0.005
+
+
+def _foot_beside_a_wall():
+    """A free foot sphere (the robot's radius) in a 1 m pit, 1 cm inside the one-cell (2 cm) slope
+    that a heightfield makes of a stone's side."""
+    n = 21
+    heights = np.zeros((n, n))
+    heights[:, n // 2 + 1:] = 1.0  # the stone: columns x >= 0.02 m
+    spec = mujoco.MjSpec()
+    spec.add_hfield(name="wall", nrow=n, ncol=n, userdata=heights.ravel().tolist(),
+                    size=[0.2, 0.2, 1.0, 0.3])
+    spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname="wall",
+                            pos=[0.0, 0.0, -1.0], contype=0, conaffinity=1)
+    foot = spec.worldbody.add_body(name="foot")
+    foot.add_freejoint()
+    foot.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[anymal_d.FOOT_RADIUS, 0, 0],
+                  contype=1, conaffinity=0, mass=0.1)
+    model = spec.compile()
+    model.hfield_data[:] = heights.ravel()
+    centre = np.array([0.006, 0.003, -0.2])  # the slope is at x = 0.016 m at this height
+    data = mjx.make_data(model).replace(qpos=jnp.concatenate([jnp.asarray(centre),
+                                                              jnp.array([1.0, 0, 0, 0])]))
+    return mjx.put_model(model), data, centre
+
+
+def test_sphere_heightfield_depth_is_bounded_by_the_radius():
+    from mujoco.mjx._src import collision_driver
+    from envs import hfield_contacts
+
+    hfield_contacts.install()
+    model, data, centre = _foot_beside_a_wall()
+    # A fresh function per call: the collider table is read when a function is traced.
+    contacts = lambda: jax.jit(lambda m, d: mjx.forward(m, d))(model, data)._impl.contact
+    bounded = contacts()
+    key = hfield_contacts._KEY
+    table = collision_driver._COLLISION_FUNC
+    table[key] = hfield_contacts.unbounded_collider()
+    try:
+        unbounded = contacts()
+    finally:
+        hfield_contacts.install()
+    # MJX's own depth: the nearest edge point of the chosen face is most of a metre away.
+    assert float(jnp.min(unbounded.dist)) < -0.5
+    touching = np.asarray(bounded.dist) < 0
+    assert touching.any()
+    assert float(jnp.min(bounded.dist)) >= -anymal_d.FOOT_RADIUS - 1e-6
+    # Contact points on the foot, normals pushing it out of the wall (towards -x).
+    offsets = np.linalg.norm(np.asarray(bounded.pos)[touching] - centre, axis=1)
+    assert np.all(offsets <= anymal_d.FOOT_RADIUS + 1e-6), offsets
+    assert np.all(np.asarray(bounded.frame)[touching][:, 0, 0] < -0.9)

@@ -1,0 +1,56 @@
+"""Counts simulation blow-ups under random actions on Stones-Everywhere (the blow-up guard's trigger).
+
+    python scripts/count_blowups.py [--levels 0 1] [--envs 256] [--steps 300] [--unbounded]
+
+Each step draws actions from N(0, 1) (the initial policy's spread), steps every env and counts the
+env-steps whose state blew up (non-finite, or faster than `termination.blowup_speed`).
+`--unbounded` uses MJX's own sphere-heightfield collider instead of the depth bound of
+`envs/hfield_contacts.py`, to show what the bound changes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import pathlib
+import sys
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
+
+import jax  # noqa: E402
+import numpy as np  # noqa: E402
+
+import envs  # noqa: E402
+from configs import se  # noqa: E402
+from envs import hfield_contacts  # noqa: E402
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    parser.add_argument("--levels", type=int, nargs="+", default=[0, 1])
+    parser.add_argument("--variants", type=int, default=2)
+    parser.add_argument("--envs", type=int, default=256)
+    parser.add_argument("--steps", type=int, default=300)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--unbounded", action="store_true", help="MJX's collider, no depth bound")
+    args = parser.parse_args(argv)
+
+    config = se.get_config().env
+    config.terrain.update(levels=tuple(args.levels), num_variants=args.variants)
+    env = envs.make("navigation", config)  # installs the bound
+    if args.unbounded:
+        from mujoco.mjx._src import collision_driver
+        collision_driver._COLLISION_FUNC[hfield_contacts._KEY] = hfield_contacts.unbounded_collider()
+    state = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(args.seed), args.envs))
+    step = jax.jit(jax.vmap(env.step))
+    rng = np.random.default_rng(args.seed)
+    blowups = ends = 0
+    for _ in range(args.steps):
+        state = step(state, rng.normal(size=(args.envs, env.action_size)).astype(np.float32))
+        blowups += int(np.sum(np.asarray(state.metrics["blowup"]) > 0))
+        ends += int(np.sum(np.asarray(state.done) > 0))
+    print(f"{'MJX collider' if args.unbounded else 'bounded depth'}: {blowups} blow-ups in "
+          f"{args.envs * args.steps} env-steps ({ends} episodes ended), levels {args.levels}")
+
+
+if __name__ == "__main__":
+    main()
