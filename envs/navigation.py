@@ -59,8 +59,10 @@ def default_config() -> config_dict.ConfigDict:
                   joint_jitter=0.05, success_radius=0.5),
         # A step whose state is non-finite or moves faster than `blowup_speed` (m/s or rad/s; the
         # drives cap joints near 7.5 rad/s) is a simulation blow-up: MJX's heightfield contacts
-        # launch bodies that get inside a pit wall. It ends the episode as a fall, its other reward
-        # terms are zeroed and it claims no progress, so one blow-up cannot swamp a batch.
+        # launched feet that got inside a pit wall, until envs/hfield_contacts.py bounded their
+        # depth; the guard stays for what the bound does not cover. It ends the episode as a fall,
+        # its other reward terms are zeroed and it claims no progress, so one blow-up cannot swamp
+        # a batch.
         termination=dict(min_base_height=-0.25, blowup_speed=100.0),
         # Uniform noise amplitudes per observation block (legged_gym's, in physical units).
         noise=dict(enabled=True, base_lin_vel=0.1, base_ang_vel=0.2, gravity=0.05, joint_pos=0.01,
