@@ -30,8 +30,9 @@ def build_model(grid: TerrainGrid, *, timestep: float = 0.005, iterations: int =
       knee_collision: let the knee spheres collide with the terrain (the feet always do). Off by
         default: MJX turns every heightfield contact normal without an upward component into the top
         face's normal, so a 6 cm knee sphere that gets inside a 1 m pit wall (three 2 cm cells) is
-        launched upward (seen in 6 % of random-action steps on level 9); the feet (3 cm) are not. The
-        knees' probe sites still count for the collision penalty.
+        launched upward (seen in 6 % of random-action steps on level 9, measured before
+        `hfield_contacts` bounded sphere depths; not re-measured since). The knees' probe sites
+        still count for the collision penalty.
     """
     hfield_contacts.install()  # MJX's sphere-heightfield depths are bounded before any step traces
     spec = mujoco.MjSpec.from_file(str(anymal_d.XML_PATH))
