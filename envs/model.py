@@ -30,9 +30,10 @@ def build_model(grid: TerrainGrid, *, timestep: float = 0.005, iterations: int =
       knee_collision: let the knee spheres collide with the terrain (the feet always do). Off by
         default: MJX turns every heightfield contact normal without an upward component into the top
         face's normal, so a 6 cm knee sphere that gets inside a 1 m pit wall (three 2 cm cells) is
-        launched upward (seen in 6 % of random-action steps on level 9, measured before
-        `hfield_contacts` bounded sphere depths; not re-measured since). The knees' probe sites
-        still count for the collision penalty.
+        launched upward (seen in 6 % of random-action steps on level 9). With the depth bound of
+        `hfield_contacts` they no longer blow up (0 against 2428 in 76,800 random-action env-steps
+        on levels 8-9, `results/blowups_cpu.md`); still off until a GPU run times and trains with
+        them. The knees' probe sites count for the collision penalty either way.
     """
     hfield_contacts.install()  # MJX's sphere-heightfield depths are bounded before any step traces
     spec = mujoco.MjSpec.from_file(str(anymal_d.XML_PATH))

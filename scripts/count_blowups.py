@@ -1,6 +1,7 @@
 """Counts simulation blow-ups under random actions on Stones-Everywhere (the blow-up guard's trigger).
 
     python scripts/count_blowups.py [--levels 0 1] [--envs 256] [--steps 300] [--unbounded]
+                                    [--knee-collision]
 
 Each step draws actions from N(0, 1) (the initial policy's spread), steps every env and counts the
 env-steps whose state blew up (non-finite, or faster than `termination.blowup_speed`).
@@ -32,10 +33,13 @@ def main(argv=None):
     parser.add_argument("--steps", type=int, default=300)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--unbounded", action="store_true", help="MJX's collider, no depth bound")
+    parser.add_argument("--knee-collision", action="store_true",
+                        help="knee spheres collide with the terrain too (env.sim.knee_collision)")
     args = parser.parse_args(argv)
 
     config = se.get_config().env
     config.terrain.update(levels=tuple(args.levels), num_variants=args.variants)
+    config.sim.knee_collision = args.knee_collision
     env = envs.make("navigation", config)  # installs the bound
     if args.unbounded:
         from mujoco.mjx._src import collision_driver
@@ -49,7 +53,8 @@ def main(argv=None):
         blowups += int(np.sum(np.asarray(state.metrics["blowup"]) > 0))
         ends += int(np.sum(np.asarray(state.done) > 0))
     print(f"{'MJX collider' if args.unbounded else 'bounded depth'}: {blowups} blow-ups in "
-          f"{args.envs * args.steps} env-steps ({ends} episodes ended), levels {args.levels}")
+          f"{args.envs * args.steps} env-steps ({ends} episodes ended), levels {args.levels}"
+          f"{', knees collide' if args.knee_collision else ''}")
 
 
 if __name__ == "__main__":
