@@ -49,7 +49,8 @@ def install() -> None:
         collision_driver._COLLISION_FUNC[_KEY] = _bounded(collider)
 
 
-def unbounded_collider():
-    """MJX's own sphere-heightfield collider (for tests that show what the bound changes)."""
+def uninstall() -> None:
+    """Puts MJX's own collider back (to show what the bound changes); functions traced after this
+    collide without the bound until `install()`."""
     collider = collision_driver._COLLISION_FUNC[_KEY]
-    return getattr(collider, "unbounded", collider)
+    collision_driver._COLLISION_FUNC[_KEY] = getattr(collider, "unbounded", collider)

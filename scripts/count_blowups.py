@@ -42,8 +42,7 @@ def main(argv=None):
     config.sim.knee_collision = args.knee_collision
     env = envs.make("navigation", config)  # installs the bound
     if args.unbounded:
-        from mujoco.mjx._src import collision_driver
-        collision_driver._COLLISION_FUNC[hfield_contacts._KEY] = hfield_contacts.unbounded_collider()
+        hfield_contacts.uninstall()
     state = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(args.seed), args.envs))
     step = jax.jit(jax.vmap(env.step))
     rng = np.random.default_rng(args.seed)

@@ -168,7 +168,6 @@ def _foot_beside_a_wall():
 
 
 def test_sphere_heightfield_depth_is_bounded_by_the_radius():
-    from mujoco.mjx._src import collision_driver
     from envs import hfield_contacts
 
     hfield_contacts.install()
@@ -176,9 +175,7 @@ def test_sphere_heightfield_depth_is_bounded_by_the_radius():
     # A fresh function per call: the collider table is read when a function is traced.
     contacts = lambda: jax.jit(lambda m, d: mjx.forward(m, d))(model, data)._impl.contact
     bounded = contacts()
-    key = hfield_contacts._KEY
-    table = collision_driver._COLLISION_FUNC
-    table[key] = hfield_contacts.unbounded_collider()
+    hfield_contacts.uninstall()
     try:
         unbounded = contacts()
     finally:
