@@ -208,7 +208,7 @@ class NavigationEnv(Env):
         data = state.pipeline_state
         push = randomize.push_velocity(push_key, c.randomize, self.dt)
         data = data.replace(qvel=data.qvel.at[:2].add(push))
-        data, desired_torque, torque = self._physics(model, data, action, info["physics"])
+        data, torque = self._physics(model, data, action, info["physics"])
 
         info["step"] = info["step"] + 1
         qpos, qvel = data.qpos, data.qvel
@@ -230,7 +230,7 @@ class NavigationEnv(Env):
             base_ang_acc=(qvel[3:6] - info["prev_base_vel"][3:]) / self.dt,
             feet_acc=(feet_vel - info["prev_feet_vel"]) / self.dt, joint_vel=qvel[6:],
             action=action, last_action=info["last_action"], torque=torque,
-            desired_torque=desired_torque, feet_force=self._feet_force(model, data),
+            feet_force=self._feet_force(model, data),
             collisions=jnp.sum(jnp.max(self._probe_segments * touching[:, None], axis=0)),
             terminated=fell.astype(jnp.float32),
             base_height=qpos[2] - scan.height_at(self.hmap, qpos[:2]),
@@ -325,7 +325,7 @@ class NavigationEnv(Env):
                 "episode_time": info["step"] * self.dt}
 
     def _physics(self, model, data, action, physics: randomize.PhysicsParams):
-        """`decimation` physics steps under the PD law: (data, desired torque, applied torque)."""
+        """`decimation` physics steps under the PD law: (data, applied torque of the last one)."""
         c = self.config.control
         target = self._default_pose + c.action_scale * action
 
@@ -333,11 +333,10 @@ class NavigationEnv(Env):
             desired = c.kp * (target - data.qpos[7:]) - c.kd * data.qvel[6:]
             applied = anymal_d.drive_torque(desired * physics.motor_strength, data.qvel[6:])
             data = mjx.step(model, data.replace(ctrl=applied))
-            return data, (desired, applied)
+            return data, applied
 
-        data, (desired, applied) = jax.lax.scan(substep, data, None,
-                                                length=self.config.sim.decimation)
-        return data, desired[-1], applied[-1]
+        data, applied = jax.lax.scan(substep, data, None, length=self.config.sim.decimation)
+        return data, applied[-1]
 
     def _foot_contact_matrix(self) -> np.ndarray:
         """[contacts of dim 3, 4] one-hot: which foot each contact slot belongs to."""

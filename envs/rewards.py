@@ -41,8 +41,7 @@ class RewardInputs(NamedTuple):
       feet_acc: [4, 3] finite-difference foot accelerations, world frame.
       joint_vel: [12].
       action, last_action: [12] policy outputs of this and the previous step.
-      torque: [12] applied joint torques (after clipping at the limit).
-      desired_torque: [12] the PD law's torques before clipping.
+      torque: [12] applied joint torques (after the drives' torque-speed limit).
       feet_force: [4] contact force magnitudes, N.
       collisions: number of thigh and shank segments touching the terrain.
       terminated: 1.0 if the episode ended early (a fall), else 0.0.
@@ -65,7 +64,6 @@ class RewardInputs(NamedTuple):
     action: jax.Array
     last_action: jax.Array
     torque: jax.Array
-    desired_torque: jax.Array
     feet_force: jax.Array
     collisions: jax.Array
     terminated: jax.Array
@@ -114,7 +112,11 @@ def joint_velocity(x, c):
 
 
 def joint_velocity_limit(x, c):
-    return jnp.sum(jnp.maximum(jnp.abs(x.joint_vel) - c.fraction * anymal_d.VELOCITY_LIMIT, 0.0))
+    """Excess over `fraction` of the limit, at most `max_excess` rad/s per joint (legged_gym's clip:
+    unclipped, the action noise of the first iterations cost ~20 per episode on the CPU stones run,
+    more than reaching the target earns)."""
+    excess = jnp.abs(x.joint_vel) - c.fraction * anymal_d.VELOCITY_LIMIT
+    return jnp.sum(jnp.clip(excess, 0.0, c.max_excess))
 
 
 def base_acceleration(x, c):
@@ -134,7 +136,10 @@ def torque(x, c):
 
 
 def torque_limit(x, c):
-    return jnp.sum(jnp.maximum(jnp.abs(x.desired_torque) - c.fraction * anymal_d.EFFORT_LIMIT, 0.0))
+    """Applied torque over `fraction` of the drives' peak, as legged_gym computes it: 0 at
+    fraction 1 (the drives never exceed their peak), active for Balance-Beams' 0.8. (On the PD
+    law's unclipped torques it charged the exploration noise ~20 per episode on the CPU stones run.)"""
+    return jnp.sum(jnp.maximum(jnp.abs(x.torque) - c.fraction * anymal_d.EFFORT_LIMIT, 0.0))
 
 
 def contact_force(x, c):
@@ -186,7 +191,7 @@ def default_config() -> config_dict.ConfigDict:
         termination=dict(weight=-200.0, per_second=False),
         collision=dict(weight=-1.0),
         joint_velocity=dict(weight=-0.001),
-        joint_velocity_limit=dict(weight=-1.0, fraction=0.9),
+        joint_velocity_limit=dict(weight=-1.0, fraction=0.9, max_excess=1.0),
         base_acceleration=dict(weight=-0.001, angular_factor=0.02),
         feet_acceleration=dict(weight=-0.0005),
         action_rate=dict(weight=-0.01),

@@ -1,12 +1,13 @@
 """Counts simulation blow-ups under random actions on Stones-Everywhere (the blow-up guard's trigger).
 
     python scripts/count_blowups.py [--levels 0 1] [--envs 256] [--steps 300] [--unbounded]
-                                    [--knee-collision]
+                                    [--knee-collision] [--terms]
 
 Each step draws actions from N(0, 1) (the initial policy's spread), steps every env and counts the
 env-steps whose state blew up (non-finite, or faster than `termination.blowup_speed`).
 `--unbounded` uses MJX's own sphere-heightfield collider instead of the depth bound of
-`envs/hfield_contacts.py`, to show what the bound changes.
+`envs/hfield_contacts.py`, to show what the bound changes. `--terms` also prints what each reward
+term costs per second of the episodes that ended (what the initial policy's noise is charged).
 """
 
 from __future__ import annotations
@@ -35,6 +36,8 @@ def main(argv=None):
     parser.add_argument("--unbounded", action="store_true", help="MJX's collider, no depth bound")
     parser.add_argument("--knee-collision", action="store_true",
                         help="knee spheres collide with the terrain too (env.sim.knee_collision)")
+    parser.add_argument("--terms", action="store_true",
+                        help="each reward term's sum per second over the episodes that ended")
     args = parser.parse_args(argv)
 
     config = se.get_config().env
@@ -47,13 +50,23 @@ def main(argv=None):
     step = jax.jit(jax.vmap(env.step))
     rng = np.random.default_rng(args.seed)
     blowups = ends = 0
+    ended_time, term_sums = 0.0, {}
     for _ in range(args.steps):
         state = step(state, rng.normal(size=(args.envs, env.action_size)).astype(np.float32))
         blowups += int(np.sum(np.asarray(state.metrics["blowup"]) > 0))
-        ends += int(np.sum(np.asarray(state.done) > 0))
+        done = np.asarray(state.done) > 0
+        ends += int(np.sum(done))
+        ended_time += float(np.sum(np.asarray(state.metrics["episode_time"])[done]))
+        for key, value in state.metrics.items():
+            if key.startswith("sum/"):
+                term_sums[key[4:]] = term_sums.get(key[4:], 0.0) + float(np.sum(np.asarray(value)[done]))
     print(f"{'MJX collider' if args.unbounded else 'bounded depth'}: {blowups} blow-ups in "
           f"{args.envs * args.steps} env-steps ({ends} episodes ended), levels {args.levels}"
           f"{', knees collide' if args.knee_collision else ''}")
+    if args.terms:
+        print(f"reward per second over {ends} ended episodes ({ended_time:.1f} s):")
+        for name, total in sorted(term_sums.items(), key=lambda kv: kv[1]):
+            print(f"  {name:22s} {total / max(ended_time, 1e-9):+9.3f}")
 
 
 if __name__ == "__main__":

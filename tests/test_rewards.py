@@ -19,7 +19,6 @@ def _inputs(**overrides):
         base_lin_acc=jnp.array([1.0, 2.0, 2.0]), base_ang_acc=jnp.array([10.0, 0.0, 0.0]),
         feet_acc=jnp.array([[3.0, 4.0, 0.0]] * 4), joint_vel=jnp.full(12, 7.0),
         action=jnp.full(12, 0.5), last_action=jnp.full(12, 0.2), torque=jnp.full(12, 10.0),
-        desired_torque=jnp.array([90.0, -100.0] + [0.0] * 10),
         feet_force=jnp.array([800.0, 1500.0, 100.0, 700.0]), collisions=jnp.array(2.0),
         terminated=jnp.array(1.0), base_height=jnp.array(0.5), gravity=jnp.array([0.1, 0.2, -0.97]),
         iteration=jnp.array(10))
@@ -60,13 +59,27 @@ def test_penalties():
         "feet_acceleration": -0.0005 * 4 * 5.0,
         "action_rate": -0.01 * 12 * 0.09,
         "torque": -0.00001 * 12 * 100.0,
-        "torque_limit": -0.2 * (10.0 + 20.0),
         "contact_force": -0.000025 * (100.0 ** 2 + 700.0 ** 2),
     }
     for name, value in expected.items():
         assert _value(name, x) == pytest.approx(DT * value, rel=1e-5), name
+    # The drives never exceed their peak torque: 0 at the default fraction 1.
+    assert "torque_limit" in rewards.compute(x, rewards.default_config(), DT)
+    assert _value("torque_limit", _inputs(torque=jnp.full(12, 80.0))) == 0.0
     # An event, not a rate: the whole weight once, whatever the control step.
     assert _value("termination", x) == pytest.approx(-200.0)
+
+
+def test_limit_terms_clip_as_legged_gym_does():
+    # Joint velocity: at most 1 rad/s of excess per joint.
+    fast = _inputs(joint_vel=jnp.array([9.0, -20.0, 7.0] + [0.0] * 9))
+    excess = 1.0 + 1.0 + (7.0 - 0.9 * anymal_d.VELOCITY_LIMIT)
+    assert _value("joint_velocity_limit", fast) == pytest.approx(-DT * excess, rel=1e-5)
+    # Torque: the applied torque over 0.8 x 80 N m, Balance-Beams' setting (configs/bb.py).
+    config = rewards.default_config()
+    config.torque_limit.update(weight=-0.5, fraction=0.8)
+    strong = _inputs(torque=jnp.array([70.0, -75.0] + [10.0] * 10))
+    assert _value("torque_limit", strong, config) == pytest.approx(-0.5 * DT * (6.0 + 11.0), rel=1e-5)
 
 
 def test_exploration_and_target_terms():
