@@ -51,6 +51,9 @@ def load_policy(ckpt_dir: str):
     """(training config, deterministic policy obs -> action) of a run's latest checkpoint."""
     step, meta = checkpoint.read_meta(ckpt_dir)
     config = config_dict.ConfigDict(meta["config"])
+    checkpoint.check_compatible(
+        meta, checkpoint.meta_of(config, meta["observation_size"], meta["action_size"]), ckpt_dir)
+
     def unused(*args):
         raise RuntimeError("evaluation builds its own envs")
 

@@ -18,13 +18,16 @@ import orbax.checkpoint as ocp
 from ml_collections import config_dict
 
 SHAPE_KEYS = ("observation_size", "action_size", "policy_hidden_sizes", "value_hidden_sizes")
+# The training state's layout. 1 (before 2026-12-14 evening): the state also held an int32
+# `env_steps` counter (dropped: it overflowed past 2.1 B env-steps).
+FORMAT = 2
 
 
 def meta_of(config: config_dict.ConfigDict, observation_size: int, action_size: int) -> dict:
     return {"config": json.loads(config.to_json()), "observation_size": int(observation_size),
             "action_size": int(action_size),
             "policy_hidden_sizes": list(config.ppo.policy_hidden_sizes),
-            "value_hidden_sizes": list(config.ppo.value_hidden_sizes)}
+            "value_hidden_sizes": list(config.ppo.value_hidden_sizes), "format": FORMAT}
 
 
 def manager(directory: str | pathlib.Path, max_to_keep: int = 3) -> ocp.CheckpointManager:
@@ -56,6 +59,10 @@ def read_meta(directory: str | pathlib.Path, step: int | None = None) -> tuple[i
 
 def check_compatible(meta: dict, expected: dict, source: str) -> None:
     """Raises ValueError naming every shape-relevant difference between a checkpoint and a config."""
+    if meta.get("format", 1) != expected.get("format", FORMAT):
+        raise ValueError(f"checkpoint {source} has the training-state format {meta.get('format', 1)}"
+                         f", this code reads format {expected.get('format', FORMAT)} (see "
+                         "agents/checkpoint.py:FORMAT); restore it with the commit that wrote it")
     problems = [f"{key}: checkpoint has {meta.get(key)}, config needs {expected[key]}"
                 for key in SHAPE_KEYS if list(np.atleast_1d(meta.get(key))) !=
                 list(np.atleast_1d(expected[key]))]

@@ -77,8 +77,7 @@ class TrainingState:
     normalizer: running_statistics.RunningStatisticsState
     optimizer_state: Any
     learning_rate: jax.Array
-    iteration: jax.Array
-    env_steps: jax.Array
+    iteration: jax.Array  # the env-steps so far are iteration x `Trainer.steps_per_iteration`
 
 
 def gae(rewards, values, done, bootstrap_value, *, gae_lambda: float, discount: float):
@@ -153,7 +152,13 @@ class Trainer:
             rnd_target_params=target, normalizer=normalizer,
             optimizer_state=self.optimizer.init((policy, value, predictor)),
             learning_rate=jnp.asarray(self.config.ppo.learning_rate, jnp.float32),
-            iteration=jnp.zeros((), jnp.int32), env_steps=jnp.zeros((), jnp.int32))
+            iteration=jnp.zeros((), jnp.int32))
+
+    @property
+    def steps_per_iteration(self) -> int:
+        """Env-steps one iteration collects (all devices). Counted on the host as a Python int:
+        an int32 counter in the state would overflow past 2.1 B (8000 iterations at 8192 envs)."""
+        return self.config.ppo.num_envs * self.config.ppo.unroll_length
 
     @property
     def compilations(self) -> int:
@@ -319,7 +324,7 @@ class Trainer:
         with jax.default_matmul_precision(p.matmul_precision):
             state, parts = jax.lax.scan(epoch, state, jax.random.split(epochs_key, p.num_epochs))
         state = state.replace(normalizer=running_statistics.update(normalizer, data["obs"]),
-                              iteration=state.iteration + 1, env_steps=state.env_steps + n)
+                              iteration=state.iteration + 1)
         metrics = {f"loss/{k}": jnp.mean(v) for k, v in parts.items()}
         metrics.update(self._rollout_metrics(data, intrinsic))
         metrics["learning_rate"] = state.learning_rate

@@ -175,8 +175,9 @@ def run(config: config_dict.ConfigDict, workdir: str | pathlib.Path, init: str |
             state, env_state, metrics = trainer.iteration(state, env_state, iteration_key)
             metrics = _scalars(jax.device_get(metrics))
             seconds = time.time() - t0
-            metrics.update(iteration=iteration + 1, env_steps=int(state.env_steps),
-                           steps_per_second=config.ppo.num_envs * config.ppo.unroll_length / seconds,
+            metrics.update(iteration=iteration + 1,
+                           env_steps=(iteration + 1) * trainer.steps_per_iteration,
+                           steps_per_second=trainer.steps_per_iteration / seconds,
                            wall_time=time.time() - started)
             if metrics_file is not None:
                 metrics_file.write(json.dumps(metrics) + "\n")

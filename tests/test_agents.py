@@ -151,6 +151,9 @@ def test_checkpoint_round_trip_gives_identical_params_and_actions(tmp_path):
     other = dict(meta, observation_size=3, policy_hidden_sizes=[64])
     with pytest.raises(ValueError, match="observation_size: checkpoint has 2, config needs 3"):
         checkpoint.check_compatible(meta, other, "x")
+    older = {k: v for k, v in meta.items() if k != "format"}  # written before formats were named
+    with pytest.raises(ValueError, match="training-state format 1, this code reads format 2"):
+        checkpoint.check_compatible(older, meta, "x")
     with pytest.raises(FileNotFoundError, match="no checkpoint directory"):
         checkpoint.read_meta(tmp_path / "missing")
 
