@@ -5,8 +5,9 @@
         --out results/bb_finetune_vs_scratch.png
 
 Panels (x: env steps): extrinsic reward per step, RND reward per step, episode return, mean and
-max terrain level, success rate, episode length, training throughput. A quantity a run did not log
-(e.g. the level of a flat-ground run) is left out of that run's panel.
+max terrain level, success rate, episode length, falls, remaining distance ratio, training
+throughput. A quantity a run did not log (e.g. the level of a flat-ground run) is left out of that
+run's panel.
 """
 
 from __future__ import annotations
@@ -28,6 +29,8 @@ PANELS = (
     ("terrain level (mean, max dashed)", [("level/mean", "-"), ("level/max", "--")]),
     ("success rate", [("episode/success", "-")]),
     ("episode length [s]", [("episode/episode_time", "-")]),
+    ("falls (share of ended episodes)", [("episode/fell", "-")]),
+    ("remaining / start distance", [("episode/distance_ratio", "-")]),
     ("env-steps / s", [("steps_per_second", "-")]),
 )
 
@@ -47,7 +50,7 @@ def read_metrics(run: pathlib.Path) -> list[dict]:
 
 def plot(runs: list[pathlib.Path], labels: list[str], out: pathlib.Path) -> pathlib.Path:
     data = [read_metrics(run) for run in runs]
-    columns = 4
+    columns = 3
     rows = -(-len(PANELS) // columns)
     fig, axes = plt.subplots(rows, columns, figsize=(4 * columns, 3 * rows), squeeze=False)
     for ax, (title, series) in zip(axes.flat, PANELS):
