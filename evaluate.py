@@ -51,8 +51,7 @@ def load_policy(ckpt_dir: str):
     """(training config, deterministic policy obs -> action) of a run's latest checkpoint."""
     step, meta = checkpoint.read_meta(ckpt_dir)
     config = config_dict.ConfigDict(meta["config"])
-    checkpoint.check_compatible(
-        meta, checkpoint.meta_of(config, meta["observation_size"], meta["action_size"]), ckpt_dir)
+    checkpoint.check_format(meta, ckpt_dir)  # the sizes come from the checkpoint itself
 
     def unused(*args):
         raise RuntimeError("evaluation builds its own envs")

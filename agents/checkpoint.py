@@ -57,12 +57,18 @@ def read_meta(directory: str | pathlib.Path, step: int | None = None) -> tuple[i
     return step, meta
 
 
-def check_compatible(meta: dict, expected: dict, source: str) -> None:
-    """Raises ValueError naming every shape-relevant difference between a checkpoint and a config."""
-    if meta.get("format", 1) != expected.get("format", FORMAT):
+def check_format(meta: dict, source: str) -> None:
+    """Raises ValueError if a checkpoint's training state has another layout than this code's."""
+    if meta.get("format", 1) != FORMAT:
         raise ValueError(f"checkpoint {source} has the training-state format {meta.get('format', 1)}"
-                         f", this code reads format {expected.get('format', FORMAT)} (see "
-                         "agents/checkpoint.py:FORMAT); restore it with the commit that wrote it")
+                         f", this code reads format {FORMAT} (see agents/checkpoint.py:FORMAT); "
+                         "restore it with the commit that wrote it")
+
+
+def check_compatible(meta: dict, expected: dict, source: str) -> None:
+    """Raises ValueError naming every shape-relevant difference between a checkpoint and a config
+    (after `check_format`)."""
+    check_format(meta, source)
     problems = [f"{key}: checkpoint has {meta.get(key)}, config needs {expected[key]}"
                 for key in SHAPE_KEYS if list(np.atleast_1d(meta.get(key))) !=
                 list(np.atleast_1d(expected[key]))]
