@@ -1,38 +1,82 @@
 #!/usr/bin/env bash
-# On the GPU machine: short generalist trainings one after another, each in the foreground with its
-# workdir under $OUT, so that its metrics and checkpoint come back even if the call is cut short.
-# Prints each run's mean over its last 20 iterations of what tells standing from walking.
-#   bash scripts/device_ab.sh MINUTES NAME "OVERRIDES" [NAME "OVERRIDES" ...]
-#   bash scripts/device_ab.sh 3 base "" dt_termination "--config.env.rewards.termination.per_second=True"
-# MINUTES: each run's training time (`run.time_limit_minutes`; compilation comes on top, ~1 min).
+# On the GPU machine: short generalist trainings, one after another or (PARALLEL=1) all at once on
+# the one GPU, each in its own workdir. What comes back from $OUT (at most 8 files): per run its log
+# `$OUT/NAME.log` and, once it ended, `$OUT/NAME.tar` (metrics.jsonl and its last checkpoint, to resume
+# or evaluate); while it runs, `$OUT/NAME.metrics.jsonl` is refreshed every 30 s, so metrics come
+# back even if the call is cut short. Prints each run's mean over its last 20 iterations of what
+# tells standing, falling and walking apart.
+#   bash scripts/device_ab.sh MINUTES NAME "OVERRIDES" [NAME "OVERRIDES" ...]   (at most 4 runs)
+#   PARALLEL=1 bash scripts/device_ab.sh 6 std05 "--config.ppo.init_noise_std=0.5" t50 "..."
+# MINUTES: each run's training time (`run.time_limit_minutes`; compilation comes on top, ~1-2 min).
 # CONFIG (optional): the config path, configs/se.py by default (configs/se.py:tiny for a CPU check).
 set -uo pipefail
 minutes=$1
 shift
 config=${CONFIG:-configs/se.py}
+parallel=${PARALLEL:-0}
+if (( $# / 2 > 4 )); then
+  echo "at most 4 runs: each leaves 2 files and only 8 come back" >&2
+  exit 2
+fi
 if [[ -d .whl ]]; then  # the GPU machine; a CPU check runs with what is installed
   source scripts/device_env.sh
 else
   export PYTHONPATH=$PWD PYTHONUNBUFFERED=1
 fi
-{ nvidia-smi --query-gpu=name --format=csv,noheader 2>/dev/null || echo "no GPU"; } | tee "$OUT/gpu.txt"
-while (( $# >= 2 )); do
-  name=$1 overrides=$2
-  shift 2
-  echo "== $name: $overrides ($(date -u +%H:%M:%S))"
+gpu=$(nvidia-smi --query-gpu=name --format=csv,noheader 2>/dev/null || echo "no GPU")
+work=${AB_WORK:-/tmp/ab}
+mkdir -p "$work"
+if (( parallel )); then
+  # Each process gets its share of the GPU's memory instead of JAX's default 75 %.
+  export XLA_PYTHON_CLIENT_MEM_FRACTION=$(python3 -c "print(round(0.9 / $(( $# / 2 )), 2))")
+fi
+
+train() {  # NAME OVERRIDES
+  local name=$1 overrides=$2
+  echo "== $name on $gpu, $(date -u +%FT%TZ): $overrides" | tee "$OUT/$name.log"
   # shellcheck disable=SC2086  # the overrides are separate words
   timeout -s TERM $(( ${minutes%.*} * 60 + 180 )) python3 run_generalist.py --config "$config" \
-    --config.run.time_limit_minutes="$minutes" --config.run.save_every=1000 $overrides \
-    --workdir "$OUT/$name" >"$OUT/$name.log" 2>&1
+    --config.run.time_limit_minutes="$minutes" --config.run.save_every=100000 $overrides \
+    --workdir "$work/$name" >>"$OUT/$name.log" 2>&1
+  tar -cf "$OUT/$name.tar" -C "$work" "$name" && rm -f "$OUT/$name.metrics.jsonl"
   grep -E "^it " "$OUT/$name.log" | tail -n 1 | cut -c1-300
+}
+
+copy_metrics() {  # keeps $OUT/NAME.metrics.jsonl fresh while the runs go
+  while sleep 30; do
+    for metrics in "$work"/*/metrics.jsonl; do
+      [[ -f $metrics ]] || continue
+      name=$(basename "$(dirname "$metrics")")
+      [[ -f $OUT/$name.tar ]] || cp "$metrics" "$OUT/$name.metrics.jsonl"
+    done
+  done
+}
+copy_metrics &
+copier=$!
+
+pids=()
+while (( $# >= 2 )); do
+  if (( parallel )); then
+    train "$1" "$2" &
+    pids+=($!)
+  else
+    train "$1" "$2"
+  fi
+  shift 2
 done
-python3 - "$OUT" <<'EOF'
+(( ${#pids[@]} )) && wait "${pids[@]}"
+kill "$copier" 2>/dev/null
+
+python3 - "$work" <<'PY'
 import json, pathlib, sys
-keys = ("episode/distance_ratio", "episode/success", "episode/fell", "episode/return", "action_std")
+keys = ("episode/distance_ratio", "episode/success", "episode/fell", "episode/episode_time",
+        "episode/return", "episode/move_in_direction", "level/mean", "action_std")
 for metrics in sorted(pathlib.Path(sys.argv[1]).glob("*/metrics.jsonl")):
     rows = [json.loads(line) for line in metrics.read_text().splitlines() if line.strip()][-20:]
     means = {k.split("/")[-1]: sum(r.get(k, float("nan")) for r in rows) / max(len(rows), 1)
              for k in keys}
-    print(f"{metrics.parent.name:>20} it {rows[-1]['iteration'] if rows else 0:>5} "
+    last = rows[-1] if rows else {}
+    print(f"{metrics.parent.name:>12} it {last.get('iteration', 0):>5} "
+          f"{last.get('env_steps', 0) / 1e6:6.1f}M steps "
           + " ".join(f"{k} {v:.3f}" for k, v in means.items()))
-EOF
+PY
