@@ -38,7 +38,11 @@ train() {  # NAME OVERRIDES
   timeout -s TERM $(( ${minutes%.*} * 60 + 180 )) python3 run_generalist.py --config "$config" \
     --config.run.time_limit_minutes="$minutes" --config.run.save_every=100000 $overrides \
     --workdir "$work/$name" >>"$OUT/$name.log" 2>&1
-  tar -cf "$OUT/$name.tar" -C "$work" "$name" && rm -f "$OUT/$name.metrics.jsonl"
+  # Only the newest checkpoint (~10 MB): each file that comes back is at most 16 MiB.
+  local latest
+  latest=$(ls "$work/$name/checkpoints" 2>/dev/null | grep -E '^[0-9]+$' | sort -n | tail -n 1)
+  tar -cf "$OUT/$name.tar" -C "$work" "$name/metrics.jsonl" ${latest:+"$name/checkpoints/$latest"} \
+    && rm -f "$OUT/$name.metrics.jsonl"
   grep -E "^it " "$OUT/$name.log" | tail -n 1 | cut -c1-300
 }
 
