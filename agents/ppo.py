@@ -44,13 +44,16 @@ def default_config() -> config_dict.ConfigDict:
     return config_dict.ConfigDict(dict(
         ppo=dict(num_envs=4096, unroll_length=48, num_epochs=5, num_minibatches=4,
                  learning_rate=1e-3, schedule="adaptive", desired_kl=0.01, clip_epsilon=0.2,
-                 # No value clipping (rsl_rl clips): a fall costs -200, and a critic that may move
+                 # No value clipping (rsl_rl clips): a fall costs -50 once, and a critic that may move
                  # only clip_epsilon per iteration lags by hundreds of iterations
                  # (results/value_clip_cpu.md).
                  value_clip=False, value_loss_coef=1.0, entropy_coef=0.005, discount=0.99,
                  gae_lambda=0.95, max_grad_norm=1.0, normalize_advantage=True,
                  policy_hidden_sizes=(512, 256, 128), value_hidden_sizes=(512, 256, 128),
-                 activation="elu", init_noise_std=1.0,
+                 activation="elu",
+                 # legged_gym's and Isaac Lab's 1.0 makes every exploratory step cost about twice
+                 # the contact-force and joint-velocity-limit penalties of 0.5 (results/ab1_h200.md).
+                 init_noise_std=0.5,
                  # The actor's mean layer starts this much smaller than Brax's init (CleanRL's
                  # 0.01): a near-zero mean is a symmetric policy, so mirrored samples start inside
                  # the clip range. At Brax's scale their log-ratios reached +-6..11 at the first

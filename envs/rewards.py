@@ -6,10 +6,14 @@ the tracking rewards, masked to their last `duration` seconds with the paper's
 delta_T(t0) = 1(t > T - t0) / t0, add up to their weight over an episode that ends at the target.
 
 The termination penalty is the exception (`per_second=False`): an event, charged its weight once.
-Scaled by dt it would be -200 x 0.02 = -4, less than what 7 s of standing costs under "Don't wait"
-alone (-1/s), so falling at once is the best return a policy that cannot yet walk can get: in the
-H100 run of 2026-12-14 (results/train_attempt2_h100_learned_to_fall.log) every episode ended in
-a fall within 0.23 s after 800 iterations, shorter than with zero actions.
+Scaled by dt the paper's -200 would be -200 x 0.02 = -4, less than what 7 s of standing costs under
+"Don't wait" alone (-1/s), so falling at once is the best return a policy that cannot yet walk can
+get: in the H100 run of 2026-12-14 (results/train_attempt2_h100_learned_to_fall.log) every episode
+ended in a fall within 0.23 s after 800 iterations, and with std 0.5 on an H200 every episode ended
+in a lunge and a fall after 1.5 s (results/ab1_h200.md). Charged -200 once, the robots stood still
+for 382 iterations on an H100 (results/train_attempt3_h100_stands.log). Our default is -50 once, a
+measured deviation from the table's -200: of four 96-iteration H200 runs it survived (7 % falls)
+with the steepest fall of the remaining distance and the best return (results/ab1_h200.md).
 
 Masks (appendix table): delta_T(t0) duration mask, delta_p(d0) = 1(|p - p*| < d0) position mask,
 delta_psi(theta0) = 1(|psi - psi*| < theta0) heading mask.
@@ -188,7 +192,7 @@ def default_config() -> config_dict.ConfigDict:
     return config_dict.ConfigDict(dict(
         position_tracking=dict(weight=10.0, duration=2.0),
         heading_tracking=dict(weight=5.0, radius=2.0, duration=4.0),
-        termination=dict(weight=-200.0, per_second=False),
+        termination=dict(weight=-50.0, per_second=False),  # table: -200 (see above)
         collision=dict(weight=-1.0),
         joint_velocity=dict(weight=-0.001),
         joint_velocity_limit=dict(weight=-1.0, fraction=0.9, max_excess=1.0),

@@ -86,7 +86,8 @@ def test_a_fall_is_penalised_once(flat_env, flat_step):
     state = state.replace(pipeline_state=data.replace(qpos=data.qpos.at[2].set(0.12)))  # base on the floor
     state = flat_step(state, jnp.zeros(12))
     assert float(state.done) == 1.0 and float(state.metrics["fell"]) == 1.0
-    assert float(state.metrics["sum/termination"]) == pytest.approx(-200.0)
+    weight = flat_env.config.rewards.termination.weight  # charged once, not x dt
+    assert float(state.metrics["sum/termination"]) == pytest.approx(weight)
     assert int(state.info["step"]) == 0  # auto-reset into a fresh episode
     for _ in range(3):
         state = flat_step(state, jnp.zeros(12))
@@ -109,7 +110,7 @@ def test_standing_for_the_whole_episode_beats_falling_at_once(flat_env, flat_ste
     assert float(state.metrics["fell"]) == 0.0 and float(state.metrics["success"]) == 0.0
     fall = flat_env.config.rewards.termination.weight
     assert episode_return < fall * flat_env.dt  # standing: about -5, below the dt-scaled fall
-    assert fall < episode_return - 100.0  # and far above the fall as it is charged now
+    assert fall < 5.0 * episode_return  # and several times better than the fall as charged now
 
 
 def test_move_in_direction_follows_the_training_iteration(flat_env, flat_step):
@@ -175,5 +176,5 @@ def test_a_simulation_blowup_ends_the_episode_with_only_the_termination_penalty(
     assert float(state.done) == 1.0 and float(state.metrics["blowup"]) == 1.0
     assert float(state.metrics["success"]) == 0.0 and float(state.metrics["distance_ratio"]) == 1.0
     nonzero = {k: float(v) for k, v in state.metrics.items() if k.startswith("sum/") and float(v)}
-    assert nonzero == {"sum/termination": pytest.approx(-200.0)}
+    assert nonzero == {"sum/termination": pytest.approx(flat_env.config.rewards.termination.weight)}
     assert float(jnp.max(jnp.abs(state.obs))) <= 100.0

@@ -67,7 +67,8 @@ def test_penalties():
     assert "torque_limit" in rewards.compute(x, rewards.default_config(), DT)
     assert _value("torque_limit", _inputs(torque=jnp.full(12, 80.0))) == 0.0
     # An event, not a rate: the whole weight once, whatever the control step.
-    assert _value("termination", x) == pytest.approx(-200.0)
+    weight = rewards.default_config().termination.weight
+    assert _value("termination", x) == pytest.approx(weight) and weight != pytest.approx(weight * DT)
 
 
 def test_limit_terms_clip_as_legged_gym_does():
