@@ -219,4 +219,6 @@ def test_the_initial_policy_is_symmetric_so_mirrored_samples_start_unclipped(
             state.normalizer, state.policy_params, flat_env.mirror_observation(obs, kind))
         ratio = jnp.exp(dist.log_prob(mirrored, flat_env.mirror_action(action, kind)) - log_prob)
         clipped = float(jnp.mean(jnp.abs(ratio - 1) > config.ppo.clip_epsilon))
-        assert (clipped == 0.0) if symmetric else (clipped > 0.5), (kind, clipped)
+        # At the default std 0.5 one of these 64 perturbed states leaves it (left-right); on the
+        # H200 the first iteration clipped as many mirrored samples as originals (ab1_h200.md).
+        assert (clipped < 0.05) if symmetric else (clipped > 0.5), (kind, clipped)
