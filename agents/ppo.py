@@ -51,8 +51,9 @@ def default_config() -> config_dict.ConfigDict:
                  gae_lambda=0.95, max_grad_norm=1.0, normalize_advantage=True,
                  policy_hidden_sizes=(512, 256, 128), value_hidden_sizes=(512, 256, 128),
                  activation="elu",
-                 # legged_gym's and Isaac Lab's 1.0 makes every exploratory step cost about twice
-                 # the contact-force and joint-velocity-limit penalties of 0.5 (results/ab1_h200.md).
+                 # legged_gym's and Isaac Lab's 1.0 survived with less progress than 0.5, charged
+                 # 1.5 x its contact-force and joint-velocity-limit penalties (-19.5 vs -12.8 per
+                 # episode at iteration ~90, results/ab1_h200.md).
                  init_noise_std=0.5,
                  # The actor's mean layer starts this much smaller than Brax's init (CleanRL's
                  # 0.01): a near-zero mean is a symmetric policy, so mirrored samples start inside

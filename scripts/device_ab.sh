@@ -18,7 +18,8 @@ if (( $# / 2 > 4 )); then
   echo "at most 4 runs: each leaves 2 files and only 8 come back" >&2
   exit 2
 fi
-if [[ -d .whl ]]; then  # the GPU machine; a CPU check runs with what is installed
+# The GPU machine installs the carried wheels; a CPU check runs with what is installed.
+if [[ -d .whl ]] && command -v nvidia-smi >/dev/null; then
   source scripts/device_env.sh
 else
   export PYTHONPATH=$PWD PYTHONUNBUFFERED=1
