@@ -106,7 +106,7 @@ def bench_train(env, config, num_envs: int, num_devices: int = 1, seed: int = 0)
         raise RuntimeError(f"the training iteration compiled {trainer.compilations} times: the "
                            f"timing includes compilation (some state leaf changed type or sharding)")
     return {"train_seconds_per_iteration": seconds,
-            "train_steps_per_s": num_envs * config.ppo.unroll_length / seconds}
+            "train_steps_per_s": trainer.steps_per_iteration / seconds}
 
 
 def apply_overrides(config: config_dict.ConfigDict, pairs) -> config_dict.ConfigDict:

@@ -111,7 +111,7 @@ class Trainer:
         p = config.ppo
         if p.schedule not in ("adaptive", "fixed"):
             raise ValueError(f"ppo.schedule must be 'adaptive' or 'fixed', got {p.schedule!r}")
-        batch = p.num_envs * p.unroll_length
+        batch = self.steps_per_iteration
         if batch % p.num_minibatches:
             raise ValueError(f"num_envs * unroll_length = {batch} is not divisible by "
                              f"num_minibatches = {p.num_minibatches}")
@@ -313,7 +313,7 @@ class Trainer:
         # Env-major [B * T, ...]: each device's envs stay one contiguous block.
         samples = jax.tree_util.tree_map(
             lambda x: self._split(x.swapaxes(0, 1).reshape((-1,) + x.shape[2:]), 0), samples)
-        n = p.num_envs * p.unroll_length
+        n = self.steps_per_iteration
 
         def epoch(state, key):
             permutation_key, loss_key = jax.random.split(key)
