@@ -73,15 +73,17 @@ done
 kill "$copier" 2>/dev/null
 
 python3 - "$work" <<'PY'
-import json, pathlib, sys
+import pathlib, sys
+from plot_training import read_metrics  # drops iterations a resume repeated
 keys = ("episode/distance_ratio", "episode/success", "episode/fell", "episode/episode_time",
         "episode/return", "episode/move_in_direction", "level/mean", "action_std")
-for metrics in sorted(pathlib.Path(sys.argv[1]).glob("*/metrics.jsonl")):
-    rows = [json.loads(line) for line in metrics.read_text().splitlines() if line.strip()][-20:]
-    means = {k.split("/")[-1]: sum(r.get(k, float("nan")) for r in rows) / max(len(rows), 1)
-             for k in keys}
-    last = rows[-1] if rows else {}
-    print(f"{metrics.parent.name:>12} it {last.get('iteration', 0):>5} "
-          f"{last.get('env_steps', 0) / 1e6:6.1f}M steps "
+for run in sorted(p.parent for p in pathlib.Path(sys.argv[1]).glob("*/metrics.jsonl")):
+    try:
+        rows = read_metrics(run)[-20:]
+    except ValueError as error:  # the run stopped before its first iteration
+        print(f"{run.name:>12} {error}")
+        continue
+    means = {k.split("/")[-1]: sum(r.get(k, float("nan")) for r in rows) / len(rows) for k in keys}
+    print(f"{run.name:>12} it {rows[-1]['iteration']:>5} {rows[-1]['env_steps'] / 1e6:6.1f}M steps "
           + " ".join(f"{k} {v:.3f}" for k, v in means.items()))
 PY
