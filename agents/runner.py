@@ -190,7 +190,12 @@ def run(config: config_dict.ConfigDict, workdir: str | pathlib.Path, init: str |
             if done == 2 and trainer.compilations > 1:
                 log("warning: the second iteration compiled again (a state leaf changed type or "
                     "sharding); the timings include compilation")
-            eta = (time.time() - started) / done * (total - iteration - 1)
+            elapsed = time.time() - started
+            to_finish = elapsed / done * (total - iteration - 1)
+            to_limit = 60 * config.run.time_limit_minutes - elapsed  # the run stops at the sooner
+            eta = (f"{_format_eta(max(to_limit, 0.0))} (time limit)"
+                   if config.run.time_limit_minutes > 0 and to_limit < to_finish
+                   else _format_eta(to_finish))
             log(f"it {iteration + 1}/{total} | steps {metrics['env_steps'] / 1e6:.2f}M | "
                 f"{metrics['steps_per_second'] / 1e3:.0f}k steps/s | "
                 f"reward {metrics['reward/extrinsic_per_step']:+.4f} "
@@ -202,7 +207,7 @@ def run(config: config_dict.ConfigDict, workdir: str | pathlib.Path, init: str |
                 f"episode {metrics.get('episode/episode_time', float('nan')):.2f} s | "
                 f"fell {metrics.get('episode/fell', float('nan')):.2f} | "
                 f"blow-ups {metrics.get('episode/blowup', float('nan')):.3f} | "
-                f"lr {metrics['learning_rate']:.1e} | ETA {_format_eta(eta)}")
+                f"lr {metrics['learning_rate']:.1e} | ETA {eta}")
             out_of_time = (config.run.time_limit_minutes > 0 and
                            time.time() - started > 60 * config.run.time_limit_minutes)
             if (iteration + 1) % config.run.save_every == 0 or iteration + 1 == total or out_of_time:

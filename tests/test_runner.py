@@ -41,6 +41,7 @@ def test_tiny_generalist_trains_logs_checkpoints_and_resumes(tiny_generalist):
     assert more[0] == f"resumed {workdir / 'checkpoints'} at iteration 3"
     assert more[1] == "training on 2 cpu device(s), 4 envs each"  # conftest's fake devices
     assert more[2].split(" |")[0] == "it 4/6" and more[3].startswith("time limit")
+    assert more[2].endswith("ETA 0m00s (time limit)")  # the limit ends it before iteration 6
     assert "4" in {p.name for p in (workdir / "checkpoints").iterdir()}
     config.run.update(num_iterations=8, time_limit_minutes=0.0)  # stopped by SIGTERM: saves
 
