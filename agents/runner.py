@@ -192,10 +192,10 @@ def run(config: config_dict.ConfigDict, workdir: str | pathlib.Path, init: str |
                     "sharding); the timings include compilation")
             elapsed = time.time() - started
             to_finish = elapsed / done * (total - iteration - 1)
+            time_limited = config.run.time_limit_minutes > 0
             to_limit = 60 * config.run.time_limit_minutes - elapsed  # the run stops at the sooner
             eta = (f"{_format_eta(max(to_limit, 0.0))} (time limit)"
-                   if config.run.time_limit_minutes > 0 and to_limit < to_finish
-                   else _format_eta(to_finish))
+                   if time_limited and to_limit < to_finish else _format_eta(to_finish))
             log(f"it {iteration + 1}/{total} | steps {metrics['env_steps'] / 1e6:.2f}M | "
                 f"{metrics['steps_per_second'] / 1e3:.0f}k steps/s | "
                 f"reward {metrics['reward/extrinsic_per_step']:+.4f} "
@@ -208,8 +208,7 @@ def run(config: config_dict.ConfigDict, workdir: str | pathlib.Path, init: str |
                 f"fell {metrics.get('episode/fell', float('nan')):.2f} | "
                 f"blow-ups {metrics.get('episode/blowup', float('nan')):.3f} | "
                 f"lr {metrics['learning_rate']:.1e} | ETA {eta}")
-            out_of_time = (config.run.time_limit_minutes > 0 and
-                           time.time() - started > 60 * config.run.time_limit_minutes)
+            out_of_time = time_limited and to_limit < 0
             if (iteration + 1) % config.run.save_every == 0 or iteration + 1 == total or out_of_time:
                 checkpoint.save(mngr, iteration + 1, {"training": state,
                                                       "curriculum": _curriculum_state(env_state)},
