@@ -44,9 +44,9 @@ def default_config() -> config_dict.ConfigDict:
     return config_dict.ConfigDict(dict(
         ppo=dict(num_envs=4096, unroll_length=48, num_epochs=5, num_minibatches=4,
                  learning_rate=1e-3, schedule="adaptive", desired_kl=0.01, clip_epsilon=0.2,
-                 # No value clipping (rsl_rl clips): a fall costs -50 once, and a critic that may move
-                 # only clip_epsilon per iteration lags by hundreds of iterations
-                 # (results/value_clip_cpu.md).
+                 # No value clipping (rsl_rl clips): a fall is charged its whole weight at once
+                 # (envs/rewards.py), and a critic that may move only clip_epsilon per iteration
+                 # lags by hundreds of iterations (results/value_clip_cpu.md).
                  value_clip=False, value_loss_coef=1.0, entropy_coef=0.005, discount=0.99,
                  gae_lambda=0.95, max_grad_norm=1.0, normalize_advantage=True,
                  policy_hidden_sizes=(512, 256, 128), value_hidden_sizes=(512, 256, 128),
