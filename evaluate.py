@@ -41,6 +41,7 @@ from ml_collections import config_dict  # noqa: E402
 import envs  # noqa: E402
 from agents import checkpoint, runner  # noqa: E402
 from agents.ppo import Trainer  # noqa: E402
+from configs import common  # noqa: E402
 from terrains import tiles  # noqa: E402
 
 TRANSFER_DISTANCE = 3.5
@@ -50,7 +51,9 @@ TRANSFER_THRESHOLD = 0.8
 def load_policy(ckpt_dir: str):
     """(training config, deterministic policy obs -> action) of a run's latest checkpoint."""
     step, meta = checkpoint.read_meta(ckpt_dir)
-    config = config_dict.ConfigDict(meta["config"])
+    # The saved values over today's defaults: settings added since the run take their defaults.
+    config = common.base_config(meta["config"]["env_name"])
+    config.update(meta["config"])
     checkpoint.check_format(meta, ckpt_dir)  # the sizes come from the checkpoint itself
 
     def unused(*args):

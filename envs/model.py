@@ -14,8 +14,8 @@ HFIELD_BASE = 0.3  # m of solid below the heightfield's lowest point (no tunnell
 
 
 def build_model(grid: TerrainGrid, *, timestep: float = 0.005, iterations: int = 4,
-                ls_iterations: int = 8, impratio: float = 10.0, friction: float = 1.0,
-                knee_collision: bool = False) -> mujoco.MjModel:
+                ls_iterations: int = 8, impratio: float = 10.0, cone: str = "elliptic",
+                friction: float = 1.0, knee_collision: bool = False) -> mujoco.MjModel:
     """Compiles the robot on `grid`.
 
     Args:
@@ -26,6 +26,12 @@ def build_model(grid: TerrainGrid, *, timestep: float = 0.005, iterations: int =
       iterations, ls_iterations: constraint solver and line-search iterations.
       impratio: friction-to-normal impedance ratio; at 1 the feet creep apart under a standing robot
         (about 6 cm in 6 s at kp 80), at 10 they hold (about 1 cm).
+      cone: friction cone, "elliptic" or "pyramidal". The default stance pushes the feet outward
+        with about 0.5 x their normal force; on the pyramidal cone, below a friction of ~0.7 (the
+        randomization goes down to 0.5) 4 Newton iterations then leave the contacts unconverged:
+        the feet chatter and report up to 40 kN under a robot standing still (the force sum
+        averaging 4 x its weight). On the elliptic cone 4 iterations hold it at 0.4 (`results/
+        friction_cone_cpu.md`).
       friction: sliding friction of the terrain (MuJoCo takes the larger of the two geoms').
       knee_collision: let the knee spheres collide with the terrain (the feet always do). Off by
         default: MJX turns every heightfield contact normal without an upward component into the top
@@ -41,6 +47,10 @@ def build_model(grid: TerrainGrid, *, timestep: float = 0.005, iterations: int =
     spec.option.iterations = iterations
     spec.option.ls_iterations = ls_iterations
     spec.option.impratio = impratio
+    cones = {"elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC, "pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL}
+    if cone not in cones:
+        raise ValueError(f"sim.cone must be one of {sorted(cones)}, got {cone!r}")
+    spec.option.cone = cones[cone]
     contact = dict(name=TERRAIN_GEOM, contype=0, conaffinity=1, condim=3,
                    friction=[friction, 0.005, 0.0001], rgba=[0.55, 0.55, 0.5, 1.0])
     if grid.terrain == "flat":

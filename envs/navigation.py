@@ -28,6 +28,7 @@ import math
 
 import jax
 import jax.numpy as jnp
+import mujoco
 import numpy as np
 from brax.envs.base import Env, State
 from ml_collections import config_dict
@@ -52,11 +53,11 @@ def default_config() -> config_dict.ConfigDict:
         terrain=dict(name="stones_everywhere", levels=tuple(range(tiles.NUM_LEVELS)),
                      num_variants=8, tile_size=tiles.TILE_SIZE, resolution=tiles.RESOLUTION, seed=0),
         sim=dict(timestep=0.005, decimation=4, iterations=4, ls_iterations=8, impratio=10.0,
-                 friction=1.0, knee_collision=False),
+                 cone="elliptic", friction=1.0, knee_collision=False),
         control=dict(kp=80.0, kd=2.0, action_scale=0.5, action_clip=10.0),
         task=dict(episode_length=(5.0, 7.0), target_distance=(1.5, 4.9), direction="any",
                   spawn_yaw_range=math.pi, heading_range=math.pi, spawn_jitter=0.2,
-                  joint_jitter=0.05, success_radius=0.5),
+                  joint_jitter=0.05, spawn_clearance=0.01, success_radius=0.5),
         # A step whose state is non-finite or moves faster than `blowup_speed` (m/s or rad/s; the
         # drives cap joints near 7.5 rad/s) is a simulation blow-up: MJX's heightfield contacts
         # launched feet that got inside a pit wall, until envs/hfield_contacts.py bounded their
@@ -116,7 +117,8 @@ class NavigationEnv(Env):
         sim = config.sim
         self.mj_model = build_model(self.grid, timestep=sim.timestep, iterations=sim.iterations,
                                     ls_iterations=sim.ls_iterations, impratio=sim.impratio,
-                                    friction=sim.friction, knee_collision=sim.knee_collision)
+                                    cone=sim.cone, friction=sim.friction,
+                                    knee_collision=sim.knee_collision)
         self.mjx_model = mjx.put_model(self.mj_model)
         self.dt = sim.timestep * sim.decimation
         self.hmap = scan.HeightMap.from_grid(self.grid)
@@ -158,6 +160,7 @@ class NavigationEnv(Env):
         self._probe_segments = jnp.asarray(segment)
         self._template = mjx.make_data(self.mjx_model)
         self._foot_contacts = self._foot_contact_matrix()
+        self._feet_xy_default = self._default_feet_xy()
 
     # --- Brax Env interface ---------------------------------------------------------------------
     @property
@@ -346,6 +349,23 @@ class NavigationEnv(Env):
         feet = [self.mj_model.geom(n).id for n in anymal_d.FOOT_GEOMS]
         return np.stack([np.any(geoms == f, axis=1) for f in feet], axis=1).astype(np.float32)
 
+    def _default_feet_xy(self) -> jax.Array:
+        """[4, 2] foot positions in the default pose, relative to the base, heading +x."""
+        data = mujoco.MjData(self.mj_model)
+        data.qpos[3:7] = (1.0, 0.0, 0.0, 0.0)
+        data.qpos[7:] = anymal_d.DEFAULT_JOINT_POS
+        mujoco.mj_kinematics(self.mj_model, data)
+        return jnp.asarray(data.site_xpos[self._foot_sites, :2] - data.qpos[:2])
+
+    def _spawn_jitter(self, yaw) -> jax.Array:
+        """[2] per-axis bound of the spawn offset at `yaw` that keeps every foot on the spawn
+        platform: `task.spawn_jitter`, less where the turned footprint leaves no room (robots
+        spawned with a foot over a pit at the high levels)."""
+        cos, sin = jnp.cos(yaw), jnp.sin(yaw)
+        feet = self._feet_xy_default @ jnp.array([[cos, sin], [-sin, cos]])
+        room = 0.5 * tiles.SPAWN_SIZE - anymal_d.FOOT_RADIUS - jnp.max(jnp.abs(feet), axis=0)
+        return jnp.clip(room, 0.0, self.config.task.spawn_jitter)
+
     def _feet_force(self, model, data) -> jax.Array:
         """[4] magnitude of each foot's total contact force, N."""
         force, slots = mjx_support.contact_force_dim(model, data, 3)
@@ -358,13 +378,14 @@ class NavigationEnv(Env):
         c = self.config.task
         keys = jax.random.split(rng, 9)
         centre = self._tile_centres[band, variant]
-        xy = centre + jax.random.uniform(keys[0], (2,), minval=-c.spawn_jitter, maxval=c.spawn_jitter)
         if c.direction == "any":
             travel = jax.random.uniform(keys[1], (), minval=-jnp.pi, maxval=jnp.pi)
         else:
             travel = jnp.where(jax.random.bernoulli(keys[1]), 0.0, jnp.pi)
         yaw = travel + jax.random.uniform(keys[2], (), minval=-c.spawn_yaw_range,
                                           maxval=c.spawn_yaw_range)
+        xy = centre + self._spawn_jitter(yaw) * jax.random.uniform(keys[0], (2,), minval=-1.0,
+                                                                   maxval=1.0)
         length = jax.random.uniform(keys[5], (), minval=c.episode_length[0],
                                     maxval=c.episode_length[1])
         # Whole control steps, so that the time-out falls on a step.
@@ -376,6 +397,13 @@ class NavigationEnv(Env):
         qpos = jnp.concatenate([xy, z[None], quat, joints])
         data = self._template.replace(qpos=qpos, qvel=jnp.zeros_like(self._template.qvel))
         data = mjx.kinematics(self.mjx_model, data)
+        # The lowest foot starts `spawn_clearance` above the terrain under it. At a fixed base
+        # height the joint jitter and the stones sank feet up to 1 cm into the ground (the contact
+        # pushed back with up to 23 kN in the first steps) or dropped the robot by up to 8 cm.
+        feet = data.site_xpos[self._foot_sites]
+        clearance = feet[:, 2] - anymal_d.FOOT_RADIUS - scan.height_at(self.hmap, feet[:, :2])
+        qpos = qpos.at[2].add(c.spawn_clearance - jnp.min(clearance))
+        data = mjx.kinematics(self.mjx_model, data.replace(qpos=qpos))
         physics = randomize.sample(keys[7], self.config.randomize, self.config.sim.friction)
         info = dict(band=band, variant=variant, step=jnp.zeros((), jnp.int32),
                     episode_length=length, last_action=jnp.zeros(anymal_d.NUM_JOINTS),

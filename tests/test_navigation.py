@@ -178,3 +178,23 @@ def test_a_simulation_blowup_ends_the_episode_with_only_the_termination_penalty(
     nonzero = {k: float(v) for k, v in state.metrics.items() if k.startswith("sum/") and float(v)}
     assert nonzero == {"sum/termination": pytest.approx(flat_env.config.rewards.termination.weight)}
     assert float(jnp.max(jnp.abs(state.obs))) <= 100.0
+
+
+def test_standing_on_low_friction_has_no_contact_chatter(flat_env, flat_step):
+    """The default stance under PD pushes the feet outward with ~0.5 x their load, so at friction 0.6
+    (the randomization spans 0.5-1.25) it still holds: once settled the robot stays up and no foot
+    reports more than the contact-force threshold (700 N, 1.4 x the robot's weight). On the
+    pyramidal cone with 4 solver iterations the feet chattered here with up to 2.5 kN and the robot
+    sank to a 0.34 m base height."""
+    state = flat_env.reset(jax.random.PRNGKey(5))
+    info = dict(state.info)
+    info["physics"] = info["physics"]._replace(friction=jnp.float32(0.6))
+    state = state.replace(info=info)
+    for _ in range(25):
+        state = flat_step(state, jnp.zeros(12))
+    settled = float(state.metrics["sum/contact_force"])
+    for _ in range(100):
+        state = flat_step(state, jnp.zeros(12))
+    assert float(state.done) == 0.0 and float(state.info["step"]) == 125
+    assert float(state.pipeline_state.qpos[2]) > 0.5
+    assert float(state.metrics["sum/contact_force"]) == settled

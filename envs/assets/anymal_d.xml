@@ -18,7 +18,7 @@ defaults that envs/model.py may override from config.
 -->
 <mujoco model="anymal_d">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.005" iterations="4" ls_iterations="8" cone="pyramidal" impratio="10">
+  <option timestep="0.005" iterations="4" ls_iterations="8" impratio="10" cone="elliptic">
     <flag eulerdamp="disable"/>
   </option>
 
