@@ -1,0 +1,89 @@
+"""Standing still under PD (zero actions) on the Stones-Everywhere spawn platform, per friction cone
+and friction: what the contact solver reports and whether the robot holds its stance.
+
+    python scripts/standing_check.py --cones pyramidal elliptic --frictions 0.4 0.5 0.6 0.8 1.0
+
+For each (cone, friction), `--robots` robots (random spawn yaw, jitter and joint offsets, the env's
+reset) stand for `--seconds` through `NavigationEnv.step`; over all but the first 0.5 s (the
+landing) it prints the largest single-foot contact force, the mean sum of the four feet's forces
+over the robot's weight (1.0 for a converged solver on a robot at rest), the share of control steps
+with a foot over the contact-force penalty's threshold, the base height at the end and how far the
+base slid. The force is read at each control step's last physics step, as the reward reads it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import pathlib
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
+import envs  # noqa: E402
+from envs import randomize  # noqa: E402
+
+
+def standing(cone: str, frictions, robots: int, seconds: float, seed: int = 0) -> list[dict]:
+    config = envs.default_config("navigation")
+    config.terrain.update(levels=(0,), num_variants=1, tile_size=4.0)
+    config.task.episode_length = (seconds + 1.0, seconds + 1.0)
+    config.sim.cone = cone
+    env = envs.make("navigation", config)
+    weight = float(np.sum(env.mj_model.body_mass)) * 9.81
+    threshold = config.rewards.contact_force.threshold
+    steps = int(round(seconds / env.dt))
+    settle = int(round(0.5 / env.dt))
+    friction = jnp.repeat(jnp.asarray(frictions, jnp.float32), robots)
+    keys = jax.random.split(jax.random.PRNGKey(seed), friction.shape[0])
+
+    def run(key, mu):
+        state = env.reset_on_band(key, jnp.int32(0))
+        physics = randomize.PhysicsParams(
+            com_bias=jnp.zeros(3), added_mass=jnp.zeros(()), friction=mu,
+            motor_strength=jnp.ones(12), scan_drift=jnp.zeros(3))
+        state = state.replace(info={**state.info, "physics": physics})
+        model = randomize.apply(env.mjx_model, physics, env._base_body, env._friction_geoms)
+        start = state.pipeline_state.qpos[:2]
+
+        def one(state, _):
+            state = env.step(state, jnp.zeros(env.action_size))
+            return state, (env._feet_force(model, state.pipeline_state), state.done)
+
+        state, (force, done) = jax.lax.scan(one, state, None, length=steps)
+        slide = jnp.linalg.norm(state.pipeline_state.qpos[:2] - start)
+        return force, done, state.pipeline_state.qpos[2], slide
+
+    force, done, height, slide = jax.device_get(jax.jit(jax.vmap(run))(keys, friction))
+    rows = []
+    for i, mu in enumerate(frictions):
+        part = slice(i * robots, (i + 1) * robots)
+        f = force[part, settle:]  # [robots, steps, 4]
+        rows.append(dict(cone=cone, friction=float(mu), max_foot_force=float(f.max()),
+                         force_sum_over_weight=float(f.sum(-1).mean() / weight),
+                         steps_over_threshold=float((f.max(-1) > threshold).mean()),
+                         base_height=float(height[part].mean()), slide=float(slide[part].mean()),
+                         fell=float(done[part].any(axis=1).mean())))
+    return rows
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--cones", nargs="+", default=["pyramidal", "elliptic"])
+    parser.add_argument("--frictions", type=float, nargs="+", default=[0.4, 0.5, 0.6, 0.8, 1.0])
+    parser.add_argument("--robots", type=int, default=8)
+    parser.add_argument("--seconds", type=float, default=3.0)
+    args = parser.parse_args(argv)
+    print("cone       friction  max foot [N]  sum/weight  steps>700N  base z [m]  slide [m]  fell")
+    for cone in args.cones:
+        for r in standing(cone, args.frictions, args.robots, args.seconds):
+            print(f"{r['cone']:<10} {r['friction']:8.2f} {r['max_foot_force']:13.0f} "
+                  f"{r['force_sum_over_weight']:11.2f} {r['steps_over_threshold']:11.3f} "
+                  f"{r['base_height']:11.3f} {r['slide']:10.3f} {r['fell']:5.2f}")
+
+
+if __name__ == "__main__":
+    main()
