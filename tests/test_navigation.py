@@ -9,6 +9,7 @@ import pytest
 
 import envs
 from envs import anymal_d, navigation, randomize
+from terrains import scan, tiles
 
 
 @pytest.fixture(scope="module")
@@ -198,3 +199,20 @@ def test_standing_on_low_friction_has_no_contact_chatter(flat_env, flat_step):
     assert float(state.done) == 0.0 and float(state.info["step"]) == 125
     assert float(state.pipeline_state.qpos[2]) > 0.5
     assert float(state.metrics["sum/contact_force"]) == settled
+
+
+def test_spawn_keeps_every_foot_on_the_platform_just_above_it(stones_env):
+    """At any yaw and jitter the feet start on the spawn platform (none over a pit of level 9) and
+    the lowest foot `spawn_clearance` above the terrain under it (none sunk into it)."""
+    n = 64
+    state = jax.jit(jax.vmap(stones_env.reset_on_band))(jax.random.split(jax.random.PRNGKey(7), n),
+                                                        jnp.ones(n, jnp.int32))
+    feet = np.asarray(state.pipeline_state.site_xpos[:, stones_env._foot_sites])  # [n, 4, 3]
+    centres = np.asarray(stones_env._tile_centres)[1, np.asarray(state.info["variant"])]
+    offset = np.abs(feet[..., :2] - centres[:, None, :]) + anymal_d.FOOT_RADIUS
+    assert offset.max() <= 0.5 * tiles.SPAWN_SIZE + 1e-4
+    ground = np.asarray(scan.height_at(stones_env.hmap, jnp.asarray(feet[..., :2])))
+    lowest = (feet[..., 2] - anymal_d.FOOT_RADIUS - ground).min(axis=1)
+    np.testing.assert_allclose(lowest, stones_env.config.task.spawn_clearance, atol=1e-4)
+    # The jitter still moves the robots where the footprint leaves room.
+    assert np.ptp(np.asarray(state.pipeline_state.qpos[:, 0]) - centres[:, 0]) > 0.1

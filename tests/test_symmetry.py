@@ -9,6 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+import envs
 from envs import anymal_d, navigation, symmetry
 
 
@@ -53,9 +54,15 @@ def symmetric_flat_env(flat_env):
     """The flat env (a plane) with an exactly symmetric robot. The URDF's robot is symmetric only up
     to small terms: the base's CoM sits 1.6 cm behind its centre and its inertia has products, and
     the legs' products of inertia are not exact mirrors (LF thigh I_xy 0.000142, RF -0.000281). Here
-    the base is centred and diagonal and every leg body is the mirror image of its LF partner."""
-    env = copy.copy(flat_env)
-    mj, m = flat_env.mj_model, flat_env.mjx_model
+    the base is centred and diagonal and every leg body is the mirror image of its LF partner.
+    The contact solver is one that keeps mirror images exact, so that only a mirror map's error
+    shows: the pyramidal cone run to convergence (20 iterations). The default elliptic cone is not
+    exactly mirror-symmetric at contact events: its mirrored runs differ by up to 0.15 rad/s in joint
+    velocity at a landing (front-back; 0.009 left-right at 4 iterations), against 1e-4 here."""
+    config = copy.deepcopy(flat_env.config)
+    config.sim.update(cone="pyramidal", iterations=20)
+    env = envs.make("navigation", config)
+    mj, m = env.mj_model, env.mjx_model
     base = mj.body("base").id
     ipos = np.array(mj.body_ipos)
     iquat = np.array(mj.body_iquat)
