@@ -7,7 +7,10 @@
 #           bash scripts/device_watch.sh 540 W/NAME
 #   call 2, 3 (while the machine is warm): bash scripts/device_watch.sh 560 W/NAME
 # Every call leaves a resumable checkpoint with this machine even if the next never comes
-# (set `run.save_every` so that one is written between calls).
+# (set `run.save_every` so that one is written between calls). Keep W outside the repository
+# (e.g. `cp -r ab_carry/NAME /tmp/runs/` in call 1): each call copies the working tree anew, and
+# the second call of 2026-12-15 removed a git-ignored metrics.jsonl and log under the repository
+# while the run kept writing to them.
 set -uo pipefail
 seconds=$1
 workdir=${2%/}
