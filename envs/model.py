@@ -29,9 +29,9 @@ def build_model(grid: TerrainGrid, *, timestep: float = 0.005, iterations: int =
       cone: friction cone, "elliptic" or "pyramidal". The default stance pushes the feet outward
         with about 0.5 x their normal force; on the pyramidal cone, below a friction of ~0.7 (the
         randomization goes down to 0.5) 4 Newton iterations then leave the contacts unconverged:
-        the feet chatter and report up to 40 kN under a robot standing still (the force sum
-        averaging 4 x its weight). On the elliptic cone 4 iterations hold it at 0.4 (`results/
-        friction_cone_cpu.md`).
+        the feet chatter and report up to 36 kN under a robot standing still (the force sum
+        averaging 4-6 x its weight at 0.5-0.4). On the elliptic cone 4 iterations keep it at
+        1.1-1.2 x down to 0.4 (`results/friction_cone_cpu.md`).
       friction: sliding friction of the terrain (MuJoCo takes the larger of the two geoms').
       knee_collision: let the knee spheres collide with the terrain (the feet always do). Off by
         default: MJX turns every heightfield contact normal without an upward component into the top

@@ -4,11 +4,12 @@ and friction: what the contact solver reports and whether the robot holds its st
     python scripts/standing_check.py --cones pyramidal elliptic --frictions 0.4 0.5 0.6 0.8 1.0
 
 For each (cone, friction), `--robots` robots (random spawn yaw, jitter and joint offsets, the env's
-reset) stand for `--seconds` through `NavigationEnv.step`; over all but the first 0.5 s (the
-landing) it prints the largest single-foot contact force, the mean sum of the four feet's forces
-over the robot's weight (1.0 for a converged solver on a robot at rest), the share of control steps
-with a foot over the contact-force penalty's threshold, the base height at the end and how far the
-base slid. The force is read at each control step's last physics step, as the reward reads it.
+reset; no other randomization, no pushes) stand for `--seconds` through `NavigationEnv.step`; over
+all but the first 0.5 s (the landing) it prints the largest single-foot contact force, the mean sum
+of the four feet's force magnitudes over the robot's weight (1.12 for a converged solver on a robot
+at rest: the magnitudes include the stance's friction forces), the share of control steps with a
+foot over the contact-force penalty's threshold, the base height at the end and how far the base
+slid. The force is read at each control step's last physics step, as the reward reads it.
 """
 
 from __future__ import annotations
@@ -31,6 +32,8 @@ def standing(cone: str, frictions, robots: int, seconds: float, seed: int = 0) -
     config.terrain.update(levels=(0,), num_variants=1, tile_size=4.0)
     config.task.episode_length = (seconds + 1.0, seconds + 1.0)
     config.sim.cone = cone
+    for name in config.randomize:  # neutral physics and no pushes; the friction is set per robot
+        config.randomize[name].enabled = False
     env = envs.make("navigation", config)
     weight = float(np.sum(env.mj_model.body_mass)) * 9.81
     threshold = config.rewards.contact_force.threshold
@@ -41,9 +44,7 @@ def standing(cone: str, frictions, robots: int, seconds: float, seed: int = 0) -
 
     def run(key, mu):
         state = env.reset_on_band(key, jnp.int32(0))
-        physics = randomize.PhysicsParams(
-            com_bias=jnp.zeros(3), added_mass=jnp.zeros(()), friction=mu,
-            motor_strength=jnp.ones(12), scan_drift=jnp.zeros(3))
+        physics = state.info["physics"]._replace(friction=mu)
         state = state.replace(info={**state.info, "physics": physics})
         model = randomize.apply(env.mjx_model, physics, env._base_body, env._friction_geoms)
         start = state.pipeline_state.qpos[:2]

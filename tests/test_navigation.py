@@ -202,8 +202,8 @@ def test_standing_on_low_friction_has_no_contact_chatter(flat_env, flat_step):
 
 
 def test_spawn_keeps_the_footprint_near_the_platform_and_the_lowest_foot_just_above_the_terrain(stones_env):
-    """The spawn jitter leaves the footprint on the spawn platform and the lowest foot starts
-    `spawn_clearance` above the terrain under it (none sunk into it). The platform (1.2 m) barely
+    """The spawn jitter keeps the footprint on the spawn platform to within 3 cm and the lowest
+    foot starts `spawn_clearance` above the terrain under it (none sunk into it). The platform (1.2 m) barely
     holds the default footprint (feet 0.584 m from the base): turned ~45 deg and with the joint
     jitter a foot's centre can still stand up to 3 cm past its edge (before the bound: up to 0.2 m
     more, 5 of 128 feet over a gap)."""
