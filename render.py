@@ -64,7 +64,10 @@ def course_frames(trace: dict, count: int) -> tuple[np.ndarray, np.ndarray]:
     (the fall's own step holds the auto-reset's new episode, so it is left out)."""
     qpos, current, alive = trace["qpos"][:, 0], trace["waypoint"][:, 0], trace["alive"][:, 0]
     walking = alive & (current < count)
-    end = len(walking) if walking.all() else int(np.argmin(walking)) + int(alive[np.argmin(walking)])
+    if walking.all():
+        return qpos, np.minimum(current, count - 1)
+    stop = int(np.argmin(walking))  # the first step past the course: its last waypoint, or a fall
+    end = stop + int(alive[stop])
     return qpos[:end], np.minimum(current[:end], count - 1)
 
 
