@@ -3,6 +3,7 @@
     python bench.py [--envs 1024 4096 8192] [--steps 100] [--train] [--out FILE]
     python bench.py --scaling 1 2 4 --envs 4096 --out results/scaling.json   # several GPUs
     python bench.py --train --envs 8192 --set env.sim.ls_iterations=4 --out results/v.json  # a variant
+    python bench.py --envs 4096 --variants env.sim.iterations=3 env.sim.iterations=2,env.sim.ls_iterations=4
 
 (a) `physics`: `decimation` x `mjx.step` per env step, under the PD law holding the default pose,
     vmapped over the batch: what one control step of simulation costs with nothing else.
@@ -12,6 +13,9 @@
     5 epochs x 4 minibatches augmented 4x), as env-steps per second of wall time.
 (d) `--scaling`: (c) on 1, 2, ... devices at the same envs per device (data parallel,
     agents/parallel.py), with the speed-up over the first count.
+(e) `--variants`: (a) alone for the config as given and then for each variant (comma-separated
+    KEY=VALUE groups, on top of `--set`), each on its own freshly built env, with the rate over the
+    first: solver settings compared in one process on one GPU.
 
 Both start from the env's reset states on the Stones-Everywhere grid and run `--steps` steps inside
 one `jax.lax.scan`; the time excludes compilation (one warm-up call first). `--set KEY=VALUE`
@@ -50,7 +54,7 @@ def _timed(fn, *args, repeats: int = 2) -> float:
     return best
 
 
-def bench_env(env, num_envs: int, steps: int, seed: int = 0) -> dict:
+def bench_env(env, num_envs: int, steps: int, seed: int = 0, physics_only: bool = False) -> dict:
     states = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(seed), num_envs))
     c = env.config
     target = jnp.asarray(anymal_d.DEFAULT_JOINT_POS)
@@ -75,6 +79,9 @@ def bench_env(env, num_envs: int, steps: int, seed: int = 0) -> dict:
                             length=steps)[0].obs
 
     physics_s = _timed(physics_rollout, states.pipeline_state)
+    if physics_only:
+        return {"num_envs": num_envs, "steps": steps,
+                "physics_steps_per_s": num_envs * steps / physics_s}
     env_s = _timed(env_rollout, states)
     return {"num_envs": num_envs, "steps": steps,
             "physics_steps_per_s": num_envs * steps / physics_s,
@@ -144,13 +151,17 @@ def main(argv=None):
                              "envs per device")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override a value of configs/se.py, e.g. env.sim.iterations=2")
+    parser.add_argument("--variants", nargs="+", metavar="KEY=VALUE[,KEY=VALUE]",
+                        help="instead: time the bare physics of the config and of each variant")
     parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("results/bench_env.json"))
     args = parser.parse_args(argv)
     from configs import se
-    try:
-        train_config = apply_overrides(se.get_config(), args.set)
+    variants = [[]] + [group.split(",") for group in args.variants or []]
+    try:  # every variant's keys are checked before anything is timed
+        configs = [apply_overrides(se.get_config(), args.set + v) for v in variants]
     except ValueError as error:
         parser.error(str(error))
+    train_config = configs[0]
     config = train_config.env
     env = envs.make(train_config.env_name, config)
     device = jax.devices()[0]
@@ -163,6 +174,8 @@ def main(argv=None):
     args.out.parent.mkdir(parents=True, exist_ok=True)
     if args.scaling:
         return bench_scaling(env, train_config, args.envs[0], args.scaling, report, args.out)
+    if args.variants:
+        return bench_variants(env, configs, variants, args.envs, args.steps, report, args.out)
     print(f"{'envs':>7} {'physics steps/s':>16} {'env steps/s':>12} {'env/physics time':>17}")
     for num_envs in args.envs:
         row = bench_env(env, num_envs, args.steps)
@@ -191,6 +204,26 @@ def bench_scaling(env, config, envs_per_device: int, device_counts, report: dict
               f"{row['speedup']:>9.2f}", flush=True)
         report["results"].append(row)
         out.write_text(json.dumps(report, indent=2))
+    print(out)
+
+
+def bench_variants(env, configs, variants, env_counts, steps: int, report: dict,
+                   out: pathlib.Path):
+    """Bare-physics env-steps/s of each config (the first: no variant) at each env count, and the
+    rate over the first config's at the same count."""
+    print(f"{'variant':<44} {'envs':>7} {'physics steps/s':>16} {'vs first':>9}")
+    first = {}
+    for i, (config, variant) in enumerate(zip(configs, variants)):
+        if i:  # a fresh env: sim settings are compiled into the MuJoCo model
+            env = envs.make(config.env_name, config.env)
+        for num_envs in env_counts:
+            row = dict(variant=variant, **bench_env(env, num_envs, steps, physics_only=True))
+            first.setdefault(num_envs, row["physics_steps_per_s"])
+            row["physics_over_first"] = row["physics_steps_per_s"] / first[num_envs]
+            print(f"{','.join(variant) or '(as configured)':<44} {num_envs:>7} "
+                  f"{row['physics_steps_per_s']:>16,.0f} {row['physics_over_first']:>9.2f}", flush=True)
+            report["results"].append(row)
+            out.write_text(json.dumps(report, indent=2))
     print(out)
 
 

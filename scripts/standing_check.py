@@ -2,6 +2,7 @@
 and friction: what the contact solver reports and whether the robot holds its stance.
 
     python scripts/standing_check.py --cones pyramidal elliptic --frictions 0.4 0.5 0.6 0.8 1.0
+    python scripts/standing_check.py --cones elliptic --set sim.iterations=2   # a solver variant
 
 For each (cone, friction), `--robots` robots (random spawn yaw, jitter and joint offsets, the env's
 reset; no other randomization, no pushes) stand for `--seconds` through `NavigationEnv.step`; over
@@ -23,12 +24,14 @@ import jax.numpy as jnp
 import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
+import bench  # noqa: E402
 import envs  # noqa: E402
 from envs import randomize  # noqa: E402
 
 
-def standing(cone: str, frictions, robots: int, seconds: float, seed: int = 0) -> list[dict]:
-    config = envs.default_config("navigation")
+def standing(cone: str, frictions, robots: int, seconds: float, seed: int = 0,
+             overrides=()) -> list[dict]:
+    config = bench.apply_overrides(envs.default_config("navigation"), overrides)
     config.terrain.update(levels=(0,), num_variants=1, tile_size=4.0)
     config.task.episode_length = (seconds + 1.0, seconds + 1.0)
     config.sim.cone = cone
@@ -77,10 +80,12 @@ def main(argv=None):
     parser.add_argument("--frictions", type=float, nargs="+", default=[0.4, 0.5, 0.6, 0.8, 1.0])
     parser.add_argument("--robots", type=int, default=8)
     parser.add_argument("--seconds", type=float, default=3.0)
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="override an env config value, e.g. sim.iterations=2")
     args = parser.parse_args(argv)
     print("cone       friction  max foot [N]  sum/weight  steps>700N  base z [m]  slide [m]  fell")
     for cone in args.cones:
-        for r in standing(cone, args.frictions, args.robots, args.seconds):
+        for r in standing(cone, args.frictions, args.robots, args.seconds, overrides=args.set):
             print(f"{r['cone']:<10} {r['friction']:8.2f} {r['max_foot_force']:13.0f} "
                   f"{r['force_sum_over_weight']:11.2f} {r['steps_over_threshold']:11.3f} "
                   f"{r['base_height']:11.3f} {r['slide']:10.3f} {r['fell']:5.2f}")

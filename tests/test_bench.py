@@ -19,3 +19,12 @@ def test_overrides_set_values_and_refuse_unknown_keys_and_wrong_types():
         bench.apply_overrides(se.get_config(), ["env.sim.iterations=fast"])
     with pytest.raises(ValueError, match="KEY=VALUE"):
         bench.apply_overrides(se.get_config(), ["env.sim.iterations"])
+
+
+def test_a_mistyped_variant_stops_before_anything_is_built(capsys, tmp_path):
+    out = tmp_path / "v.json"
+    with pytest.raises(SystemExit):
+        bench.main(["--envs", "4", "--variants", "env.sim.iterations=3",
+                    "env.sim.iterations=2,env.sim.ls_iteration=4", "--out", str(out)])
+    assert "no key 'env.sim.ls_iteration'" in capsys.readouterr().err
+    assert not out.exists()
