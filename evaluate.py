@@ -229,8 +229,8 @@ def follow_waypoints(policy, train_config, terrain: str, level: int, count: int,
             qpos = state.pipeline_state.qpos
             current = jnp.minimum(index, count - 1)
             distance = jnp.linalg.norm(points[rows, current] - qpos[:, :2], axis=-1)
-            yaw = jax.vmap(navigation._yaw)(qpos[:, 3:7])
-            heading_error = jnp.abs(navigation._wrap_angle(headings[rows, current] - yaw))
+            yaw = jax.vmap(navigation.yaw_of)(qpos[:, 3:7])
+            heading_error = jnp.abs(navigation.wrap_angle(headings[rows, current] - yaw))
             now = state.info["step"] * env.dt
             time_left = state.info["episode_length"] - now
             arrived = (distance < radius_ok) & (heading_error < heading_tolerance)
@@ -242,7 +242,7 @@ def follow_waypoints(policy, train_config, terrain: str, level: int, count: int,
             index = index + over
             nxt = jnp.minimum(index, count - 1)
             moved = retarget(state, points[rows, nxt], headings[rows, nxt], segment_time)
-            state = jax.vmap(navigation._select)(over & (index < count), moved, state)
+            state = jax.vmap(navigation.select)(over & (index < count), moved, state)
             trace = {"qpos": qpos[:traced], "waypoint": index[:traced], "alive": alive[:traced]}
             return (state, index, alive, reached, taken, started, fell), trace
 

@@ -83,16 +83,19 @@ def make_grid(terrain: config_dict.ConfigDict) -> terrain_grid.TerrainGrid:
                                    resolution=terrain.resolution, seed=terrain.seed)
 
 
-def _wrap_angle(a):
+def wrap_angle(a):
+    """Angles `a` (any shape) mapped to [-pi, pi]."""
     return jnp.arctan2(jnp.sin(a), jnp.cos(a))
 
 
-def _yaw(quat):
+def yaw_of(quat):
+    """Heading about the world z axis of a MuJoCo (w, x, y, z) quaternion [4]."""
     w, x, y, z = quat[0], quat[1], quat[2], quat[3]
     return jnp.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
-def _quat_to_mat(quat):
+def quat_to_mat(quat):
+    """Rotation matrix [3, 3] of a MuJoCo (w, x, y, z) quaternion [4]."""
     w, x, y, z = quat[0], quat[1], quat[2], quat[3]
     return jnp.array([
         [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
@@ -100,7 +103,8 @@ def _quat_to_mat(quat):
         [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
 
 
-def _select(pred, on_true, on_false):
+def select(pred, on_true, on_false):
+    """Leaf by leaf, `on_true` where the scalar `pred` holds, else `on_false` (same pytrees)."""
     return jax.tree_util.tree_map(lambda a, b: jnp.where(pred, a, b), on_true, on_false)
 
 
@@ -216,7 +220,7 @@ class NavigationEnv(Env):
 
         info["step"] = info["step"] + 1
         qpos, qvel = data.qpos, data.qvel
-        rot = _quat_to_mat(qpos[3:7])
+        rot = quat_to_mat(qpos[3:7])
         feet_pos = data.site_xpos[self._foot_sites]
         feet_vel = (feet_pos - info["prev_feet_pos"]) / self.dt
         probes = data.site_xpos[self._probe_sites]
@@ -260,8 +264,8 @@ class NavigationEnv(Env):
         variant_key, episode_key = jax.random.split(reset_key)
         variant = jax.random.randint(variant_key, (), 0, self.grid.num_variants)
         fresh_data, fresh_info = self._new_episode(episode_key, next_band, variant)
-        data = _select(done, fresh_data, data)
-        info.update(_select(done, fresh_info, {k: info[k] for k in fresh_info}))
+        data = select(done, fresh_data, data)
+        info.update(select(done, fresh_info, {k: info[k] for k in fresh_info}))
         obs = self._observe(data, info, obs_key)
         return State(pipeline_state=data, obs=obs, reward=reward, done=done.astype(jnp.float32),
                      metrics=metrics, info=info)
@@ -276,7 +280,7 @@ class NavigationEnv(Env):
         info = dict(state.info)
         now = info["step"] * self.dt
         info.update(target_pos=jnp.asarray(target_pos, jnp.float32),
-                    target_heading=_wrap_angle(jnp.asarray(target_heading, jnp.float32)),
+                    target_heading=wrap_angle(jnp.asarray(target_heading, jnp.float32)),
                     episode_length=now + jnp.round(time_left / self.dt) * self.dt,
                     start_distance=jnp.linalg.norm(target_pos - state.pipeline_state.qpos[:2]))
         obs_key, info["rng"] = jax.random.split(info["rng"])
@@ -298,7 +302,7 @@ class NavigationEnv(Env):
         """Task entries of a new episode's info: target position and heading, start distance."""
         c = self.config.task
         heading_key, distance_key = jax.random.split(rng)
-        heading = _wrap_angle(travel + jax.random.uniform(heading_key, (), minval=-c.heading_range,
+        heading = wrap_angle(travel + jax.random.uniform(heading_key, (), minval=-c.heading_range,
                                                           maxval=c.heading_range))
         distance = jax.random.uniform(distance_key, (), minval=c.target_distance[0],
                                       maxval=c.target_distance[1])
@@ -307,10 +311,10 @@ class NavigationEnv(Env):
 
     def _task_observation(self, data, info) -> dict:
         qpos = data.qpos
-        yaw = _yaw(qpos[3:7])
+        yaw = yaw_of(qpos[3:7])
         to_target = info["target_pos"] - qpos[:2]
         cos, sin = jnp.cos(yaw), jnp.sin(yaw)
-        heading_error = _wrap_angle(info["target_heading"] - yaw)
+        heading_error = wrap_angle(info["target_heading"] - yaw)
         return {"target_pos": jnp.array([cos * to_target[0] + sin * to_target[1],
                                          -sin * to_target[0] + cos * to_target[1]]),
                 "target_heading": jnp.array([jnp.cos(heading_error), jnp.sin(heading_error)]),
@@ -321,7 +325,7 @@ class NavigationEnv(Env):
         distance = jnp.linalg.norm(to_target)
         inputs = rewards.RewardInputs(
             episode_length=info["episode_length"], distance=distance,
-            heading_error=_wrap_angle(_yaw(data.qpos[3:7]) - info["target_heading"]),
+            heading_error=wrap_angle(yaw_of(data.qpos[3:7]) - info["target_heading"]),
             to_target=to_target / (distance + 1e-6), **physical)
         return rewards.compute(inputs, self.config.rewards, self.dt)
 
@@ -442,8 +446,8 @@ class NavigationEnv(Env):
 
     def _observe(self, data, info, rng) -> jax.Array:
         qpos, qvel = data.qpos, data.qvel
-        rot = _quat_to_mat(qpos[3:7])
-        yaw = _yaw(qpos[3:7])
+        rot = quat_to_mat(qpos[3:7])
+        yaw = yaw_of(qpos[3:7])
         drift = info["physics"].scan_drift
         heights = scan.height_scan(self.hmap, qpos[:2], yaw, drift[:2]) + drift[2]
         blocks = {

@@ -111,7 +111,7 @@ class VelocityEnv(navigation.NavigationEnv):
 
     def _command(self, data, info):
         c = self.config.velocity
-        error = navigation._wrap_angle(info["heading"] - navigation._yaw(data.qpos[3:7]))
+        error = navigation.wrap_angle(info["heading"] - navigation.yaw_of(data.qpos[3:7]))
         yaw_rate = jnp.clip(c.heading_gain * error, -c.max_yaw_rate, c.max_yaw_rate)
         return jnp.concatenate([info["command"], yaw_rate[None]])
 
@@ -120,7 +120,7 @@ class VelocityEnv(navigation.NavigationEnv):
 
     def _reward_terms(self, physical, data, info):
         contact = physical["feet_force"] > self.config.velocity.contact_force
-        rot = navigation._quat_to_mat(data.qpos[3:7])
+        rot = navigation.quat_to_mat(data.qpos[3:7])
         inputs = VelocityInputs(
             command=self._command(data, info), lin_vel_body=rot.T @ physical["lin_vel"],
             ang_vel=physical["ang_vel"],

@@ -65,7 +65,7 @@ def _stand_on_target(env, rng):
     state = env.reset(rng)
     info = dict(state.info)
     info["target_pos"] = state.pipeline_state.qpos[:2]
-    info["target_heading"] = navigation._yaw(state.pipeline_state.qpos[3:7])
+    info["target_heading"] = navigation.yaw_of(state.pipeline_state.qpos[3:7])
     return state.replace(info=info)
 
 
@@ -249,7 +249,7 @@ def test_retarget_sets_the_command_and_the_clock(flat_env, flat_step):
     for _ in range(3):
         state = flat_step(state, jnp.zeros(12))
     qpos = np.asarray(state.pipeline_state.qpos)
-    yaw = float(navigation._yaw(qpos[3:7]))
+    yaw = float(navigation.yaw_of(qpos[3:7]))
     target = qpos[:2] + np.array([np.cos(yaw), np.sin(yaw)]) * 1.5  # 1.5 m straight ahead
     state = flat_env.retarget(state, jnp.asarray(target), jnp.asarray(yaw + 0.5), 0.4)
     blocks = dict(zip([name for name, _ in navigation.LAYOUT],
