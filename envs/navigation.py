@@ -303,7 +303,7 @@ class NavigationEnv(Env):
         c = self.config.task
         heading_key, distance_key = jax.random.split(rng)
         heading = wrap_angle(travel + jax.random.uniform(heading_key, (), minval=-c.heading_range,
-                                                          maxval=c.heading_range))
+                                                         maxval=c.heading_range))
         distance = jax.random.uniform(distance_key, (), minval=c.target_distance[0],
                                       maxval=c.target_distance[1])
         target = xy + distance * jnp.array([jnp.cos(travel), jnp.sin(travel)])
