@@ -4,6 +4,7 @@
     python bench.py --scaling 1 2 4 --envs 4096 --out results/scaling.json   # several GPUs
     python bench.py --train --envs 8192 --set env.sim.ls_iterations=4 --out results/v.json  # a variant
     python bench.py --envs 4096 --variants env.sim.iterations=3 env.sim.iterations=2,env.sim.ls_iterations=4
+    python bench.py --envs 4096 --learn --variants ppo.matmul_precision=tensorfloat32
 
 (a) `physics`: `decimation` x `mjx.step` per env step, under the PD law holding the default pose,
     vmapped over the batch: what one control step of simulation costs with nothing else.
@@ -15,7 +16,8 @@
     agents/parallel.py), with the speed-up over the first count.
 (e) `--variants`: (a) alone for the config as given and then for each variant (comma-separated
     KEY=VALUE groups, on top of `--set`), each on its own freshly built env, with the rate over the
-    first: solver settings compared in one process on one GPU.
+    first: solver settings compared in one process on one GPU. With `--learn`, the learning step
+    alone (RND, GAE, the augmented epochs) on a random rollout instead: e.g. matmul precisions.
 
 Both start from the env's reset states on the Stones-Everywhere grid and run `--steps` steps inside
 one `jax.lax.scan`; the time excludes compilation (one warm-up call first). `--set KEY=VALUE`
@@ -116,6 +118,31 @@ def bench_train(env, config, num_envs: int, num_devices: int = 1, seed: int = 0)
             "train_steps_per_s": trainer.steps_per_iteration / seconds}
 
 
+def bench_learn(env, config, num_envs: int, seed: int = 0) -> dict:
+    """Seconds of the learning step alone (`Trainer.learn`: RND reward, GAE, the epochs of
+    augmented minibatches, the normalizer update) on a random rollout of a training iteration's
+    shape: how much of (c) is not simulation."""
+    from agents.ppo import Trainer
+
+    config = config_dict.ConfigDict(config.to_dict())
+    config.ppo.num_envs = num_envs
+    trainer = Trainer(env, config)
+    state = trainer.place(trainer.init(jax.random.PRNGKey(seed)))
+    steps, obs_size, action_size = config.ppo.unroll_length, env.observation_size, env.action_size
+    keys = jax.random.split(jax.random.PRNGKey(seed + 1), 4)
+    action = jax.random.normal(keys[1], (steps, num_envs, action_size))
+    scale = jnp.full_like(action, config.ppo.init_noise_std)
+    data = dict(obs=jax.random.normal(keys[0], (steps, num_envs, obs_size)), action=action,
+                old_loc=jnp.zeros_like(action), old_scale=scale,
+                old_log_prob=jnp.full((steps, num_envs), -float(action_size)),
+                reward=jax.random.normal(keys[2], (steps, num_envs)),
+                done=(jax.random.uniform(keys[3], (steps, num_envs)) < 0.01).astype(jnp.float32))
+    learn = jax.jit(lambda state, data, rng: trainer.learn(state, data, data["obs"][-1], rng)[0])
+    seconds = _timed(learn, state, data, jax.random.PRNGKey(2))
+    return {"learn_seconds_per_iteration": seconds,
+            "learn_samples_per_s": trainer.steps_per_iteration / seconds}
+
+
 def apply_overrides(config: config_dict.ConfigDict, pairs) -> config_dict.ConfigDict:
     """`config` with each "dotted.key=value" of `pairs` set (values as Python literals)."""
     for pair in pairs:
@@ -153,6 +180,8 @@ def main(argv=None):
                         help="override a value of configs/se.py, e.g. env.sim.iterations=2")
     parser.add_argument("--variants", nargs="+", metavar="KEY=VALUE[,KEY=VALUE]",
                         help="instead: time the bare physics of the config and of each variant")
+    parser.add_argument("--learn", action="store_true",
+                        help="with --variants: time the learning step instead of the physics")
     parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("results/bench_env.json"))
     args = parser.parse_args(argv)
     from configs import se
@@ -175,7 +204,8 @@ def main(argv=None):
     if args.scaling:
         return bench_scaling(env, train_config, args.envs[0], args.scaling, report, args.out)
     if args.variants:
-        return bench_variants(env, configs, variants, args.envs, args.steps, report, args.out)
+        return bench_variants(env, configs, variants, args.envs, args.steps, report, args.out,
+                              learn=args.learn)
     print(f"{'envs':>7} {'physics steps/s':>16} {'env steps/s':>12} {'env/physics time':>17}")
     for num_envs in args.envs:
         row = bench_env(env, num_envs, args.steps)
@@ -208,20 +238,24 @@ def bench_scaling(env, config, envs_per_device: int, device_counts, report: dict
 
 
 def bench_variants(env, configs, variants, env_counts, steps: int, report: dict,
-                   out: pathlib.Path):
-    """Bare-physics env-steps/s of each config (the first: no variant) at each env count, and the
-    rate over the first config's at the same count."""
-    print(f"{'variant':<44} {'envs':>7} {'physics steps/s':>16} {'vs first':>9}")
+                   out: pathlib.Path, learn: bool = False):
+    """Bare-physics env-steps/s (or with `learn`, the learning step's samples/s) of each config
+    (the first: no variant) at each env count, and the rate over the first config's at the same
+    count."""
+    rate = "learn_samples_per_s" if learn else "physics_steps_per_s"
+    print(f"{'variant':<44} {'envs':>7} {rate:>20} {'vs first':>9}")
     first = {}
     for i, (config, variant) in enumerate(zip(configs, variants)):
-        if i:  # a fresh env: sim settings are compiled into the MuJoCo model
+        if config.env != configs[0].env:  # a fresh env: sim settings are compiled into the model
             env = envs.make(config.env_name, config.env)
         for num_envs in env_counts:
-            row = dict(variant=variant, **bench_env(env, num_envs, steps, physics_only=True))
-            first.setdefault(num_envs, row["physics_steps_per_s"])
-            row["physics_over_first"] = row["physics_steps_per_s"] / first[num_envs]
+            timing = (bench_learn(env, config, num_envs) if learn
+                      else bench_env(env, num_envs, steps, physics_only=True))
+            row = dict(variant=variant, num_envs=num_envs, **timing)
+            first.setdefault(num_envs, row[rate])
+            row["over_first"] = row[rate] / first[num_envs]
             print(f"{','.join(variant) or '(as configured)':<44} {num_envs:>7} "
-                  f"{row['physics_steps_per_s']:>16,.0f} {row['physics_over_first']:>9.2f}", flush=True)
+                  f"{row[rate]:>20,.0f} {row['over_first']:>9.2f}", flush=True)
             report["results"].append(row)
             out.write_text(json.dumps(report, indent=2))
     print(out)

@@ -284,10 +284,23 @@ class Trainer:
                              learning_rate=learning_rate), parts
 
     def _iteration(self, state: TrainingState, env_state, rng):
-        p = self.config.ppo
-        rollout_key, epochs_key = jax.random.split(rng)
+        rollout_key, learn_key = jax.random.split(rng)
         env_state, data = self._rollout(state, env_state, rollout_key)
+        state, parts, intrinsic = self.learn(state, data, env_state.obs, learn_key)
+        metrics = {f"loss/{k}": jnp.mean(v) for k, v in parts.items()}
+        metrics.update(self._rollout_metrics(data, intrinsic))
+        metrics["learning_rate"] = state.learning_rate
+        metrics["action_std"] = jnp.mean(data["old_scale"])
+        return state, env_state, metrics
 
+    def learn(self, state: TrainingState, data, last_obs, rng):
+        """Steps 2-5 of an iteration on a rollout: (state, loss parts [epochs, minibatches],
+        intrinsic reward [T, B]).
+
+        `data`: the rollout's records ("obs" [T, B, O], "action", "old_loc", "old_scale" [T, B, A],
+        "old_log_prob", "reward", "done" [T, B]); `last_obs` [B, O]: the observation after it.
+        """
+        p = self.config.ppo
         intrinsic = jnp.zeros_like(data["reward"])
         if self.config.rnd.enabled:
             intrinsic = self.config.rnd.reward_weight * self.env.dt * self.rnd.error(
@@ -301,7 +314,7 @@ class Trainer:
         # adaptive schedule held the learning rate at its floor.
         normalizer = state.normalizer
         values = self.networks.value_network.apply(normalizer, state.value_params, data["obs"])
-        bootstrap = self.networks.value_network.apply(normalizer, state.value_params, env_state.obs)
+        bootstrap = self.networks.value_network.apply(normalizer, state.value_params, last_obs)
         target_value, advantage = gae(rewards, values, data["done"], bootstrap,
                                       gae_lambda=p.gae_lambda, discount=p.discount)
         if p.normalize_advantage:
@@ -326,14 +339,10 @@ class Trainer:
                 (minibatches, jax.random.split(loss_key, p.num_minibatches)))
 
         with jax.default_matmul_precision(p.matmul_precision):
-            state, parts = jax.lax.scan(epoch, state, jax.random.split(epochs_key, p.num_epochs))
+            state, parts = jax.lax.scan(epoch, state, jax.random.split(rng, p.num_epochs))
         state = state.replace(normalizer=running_statistics.update(normalizer, data["obs"]),
                               iteration=state.iteration + 1)
-        metrics = {f"loss/{k}": jnp.mean(v) for k, v in parts.items()}
-        metrics.update(self._rollout_metrics(data, intrinsic))
-        metrics["learning_rate"] = state.learning_rate
-        metrics["action_std"] = jnp.mean(data["old_scale"])
-        return state, env_state, metrics
+        return state, parts, intrinsic
 
     def _split(self, x, axis: int):
         """`x` with its axis `axis` split over the devices (each computes its part of a gradient)."""

@@ -28,3 +28,14 @@ def test_a_mistyped_variant_stops_before_anything_is_built(capsys, tmp_path):
                     "env.sim.iterations=2,env.sim.ls_iteration=4", "--out", str(out)])
     assert "no key 'env.sim.ls_iteration'" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_the_learning_step_times_on_a_random_rollout_of_the_iterations_shape():
+    from tests.test_agents import _toy_config
+    from tests.toy_env import PointNavigation
+
+    config = _toy_config()
+    row = bench.bench_learn(PointNavigation(), config, num_envs=16)
+    samples = 16 * config.ppo.unroll_length
+    assert row["learn_seconds_per_iteration"] > 0
+    assert row["learn_samples_per_s"] == pytest.approx(samples / row["learn_seconds_per_iteration"])
