@@ -92,14 +92,13 @@ def initial_state_from(init: str, trainer: Trainer, state, meta_expected: dict):
                          rnd_target_params=s.rnd_target_params), step
 
 
-def env_steps_at(meta: dict, iteration: int) -> int:
-    """Env-steps done by a checkpoint's run up to `iteration`: its `env_steps` (saved since
-    2026-12-15), else `iteration` x the saved config's steps per iteration (exact only if the env
-    count never changed across its resumes)."""
-    if "env_steps" in meta:
-        return int(meta["env_steps"])
-    ppo = meta["config"]["ppo"]
-    return iteration * int(ppo["num_envs"]) * int(ppo["unroll_length"])
+def env_steps_of(meta: dict, ckpt_dir: str) -> int:
+    """Env-steps done by a checkpoint's run (its meta's `env_steps`, saved with every checkpoint
+    since 2026-12-15); a checkpoint without it cannot be resumed with a true count."""
+    if "env_steps" not in meta:
+        raise ValueError(f"checkpoint {ckpt_dir} has no env_steps in its meta (saved before "
+                         f"2026-12-15?); start a new workdir with --init {ckpt_dir} instead")
+    return int(meta["env_steps"])
 
 
 def checkpoint_template(state, meta: dict) -> dict:
@@ -149,12 +148,12 @@ def run(config: config_dict.ConfigDict, workdir: str | pathlib.Path, init: str |
     if mngr.latest_step() is not None:
         step, saved_meta = checkpoint.read_meta(ckpt_dir)
         checkpoint.check_compatible(saved_meta, meta, str(ckpt_dir))
+        env_steps = env_steps_of(saved_meta, str(ckpt_dir))
         _, restored, _ = checkpoint.restore(ckpt_dir, checkpoint_template(state, saved_meta), step)
         state = trainer.place(restored["training"])
         saved = parallel.to_host(restored["curriculum"])
         env_state = _start_envs(trainer, env_key, saved["band"], saved["random_baseline"])
         rng = jax.random.fold_in(rng, int(state.iteration))
-        env_steps = env_steps_at(saved_meta, int(state.iteration))
         log(f"resumed {ckpt_dir} at iteration {int(state.iteration)} "
             f"({env_steps / 1e6:.2f}M env-steps)")
     else:

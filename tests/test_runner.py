@@ -62,10 +62,10 @@ def test_tiny_generalist_trains_logs_checkpoints_and_resumes(tiny_generalist):
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # handler restored
 
 
-def test_env_steps_of_a_checkpoint_without_the_count_come_from_its_config():
-    meta = {"config": {"ppo": {"num_envs": 4096, "unroll_length": 24}}}
-    assert runner.env_steps_at(meta, 400) == 400 * 4096 * 24
-    assert runner.env_steps_at(dict(meta, env_steps=123), 400) == 123
+def test_a_checkpoint_without_its_env_step_count_is_refused_for_resume():
+    assert runner.env_steps_of({"env_steps": 123}, "ckpt") == 123
+    with pytest.raises(ValueError, match="ckpt has no env_steps.*--init ckpt"):
+        runner.env_steps_of({"config": {}}, "ckpt")
 
 
 @pytest.mark.parametrize("module", [s2, bb, sb])
