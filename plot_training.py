@@ -48,6 +48,39 @@ def read_metrics(run: pathlib.Path) -> list[dict]:
     return [by_iteration[i] for i in sorted(by_iteration)]
 
 
+# (column, metric) of `--table`; episode metrics are means over the ended episodes.
+TABLE = (("distance ratio", "episode/distance_ratio"), ("success", "episode/success"),
+         ("falls", "episode/fell"), ("episode [s]", "episode/episode_time"),
+         ("position tracking", "episode/position_tracking"),
+         ("heading tracking", "episode/heading_tracking"),
+         ("Move in Direction", "episode/move_in_direction"), ("Don't wait", "episode/dont_wait"),
+         ("action std", "action_std"), ("return", "episode/return"), ("level mean", "level/mean"),
+         ("level max", "level/max"), ("env-steps/s", "steps_per_second"))
+
+
+def table(records: list[dict], window: int) -> str:
+    """A markdown table of `TABLE`'s metrics per `window` consecutive iterations: episode metrics
+    weighted by each iteration's ended episodes (an iteration that ended none counts for none),
+    the others plain means; the last column is the share of the robots above level 0 at the
+    window's end."""
+    lines = ["| iterations | " + " | ".join(name for name, _ in TABLE) + " | above level 0 |",
+             "| --- " * (len(TABLE) + 2) + "|"]
+    for start in range(0, len(records), window):
+        chunk = records[start:start + window]
+        cells = []
+        for _, metric in TABLE:
+            pairs = [(r[metric], r.get("episodes", 1.0) if metric.startswith("episode/") else 1.0)
+                     for r in chunk if metric in r]
+            weight = sum(w for _, w in pairs)
+            value = sum(v * w for v, w in pairs) / weight if weight else float("nan")
+            cells.append(f"{value:,.0f}" if metric == "steps_per_second" else f"{value:.3f}")
+        histogram = chunk[-1].get("level/histogram")
+        above = f"{1.0 - histogram[0]:.3f}" if histogram else "-"
+        lines.append(f"| {chunk[0]['iteration']}-{chunk[-1]['iteration']} | "
+                     + " | ".join(cells) + f" | {above} |")
+    return "\n".join(lines)
+
+
 def plot(runs: list[pathlib.Path], labels: list[str], out: pathlib.Path) -> pathlib.Path:
     data = [read_metrics(run) for run in runs]
     columns = 3
@@ -81,11 +114,16 @@ def main(argv=None) -> pathlib.Path:
                         help="run directories (or metrics.jsonl files)")
     parser.add_argument("--labels", nargs="+", help="one per run (default: directory names)")
     parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("results/curves.png"))
+    parser.add_argument("--table", type=int, metavar="ITERATIONS",
+                        help="also print each run's means per this many iterations (markdown)")
     args = parser.parse_args(argv)
     labels = args.labels or [run.name for run in args.runs]
     if len(labels) != len(args.runs):
         parser.error(f"{len(labels)} labels for {len(args.runs)} runs")
     out = plot(args.runs, labels, args.out)
+    if args.table:
+        for run, label in zip(args.runs, labels):
+            print(f"{label}:\n{table(read_metrics(run), args.table)}\n")
     print(out)
     return out
 

@@ -189,3 +189,20 @@ def test_training_curves_of_the_tiny_generalist(tiny_generalist, tmp_path):
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 20000
     with pytest.raises(FileNotFoundError, match="no metrics file"):
         plot_training.read_metrics(tmp_path / "nothing")
+
+
+def test_the_table_weights_episode_metrics_by_the_episodes_that_ended():
+    import plot_training
+
+    records = [{"iteration": 1, "episodes": 3.0, "episode/success": 1.0, "action_std": 0.4},
+               {"iteration": 2, "episodes": 1.0, "episode/success": 0.0, "action_std": 0.2},
+               {"iteration": 3, "episodes": 0.0, "episode/success": 0.0, "action_std": 0.3,
+                "level/histogram": [0.75, 0.25]}]
+    lines = plot_training.table(records, window=2).splitlines()
+    header = [c.strip() for c in lines[0].strip("|").split("|")]
+    first = dict(zip(header, (c.strip() for c in lines[2].strip("|").split("|"))))
+    second = dict(zip(header, (c.strip() for c in lines[3].strip("|").split("|"))))
+    assert first["iterations"] == "1-2" and first["success"] == "0.750"  # 3 of 4 episodes
+    assert first["action std"] == "0.300" and first["above level 0"] == "-"
+    assert second["iterations"] == "3-3" and second["success"] == "nan"  # no episode ended
+    assert second["above level 0"] == "0.250"
