@@ -251,7 +251,8 @@ def bench_variants(env, configs, variants, env_counts, steps: int, report: dict,
         for num_envs in env_counts:
             timing = (bench_learn(env, config, num_envs) if learn
                       else bench_env(env, num_envs, steps, physics_only=True))
-            row = dict(variant=variant, num_envs=num_envs, **timing)
+            row = dict(variant=variant, num_envs=num_envs)
+            row.update(timing)
             first.setdefault(num_envs, row[rate])
             row["over_first"] = row[rate] / first[num_envs]
             print(f"{','.join(variant) or '(as configured)':<44} {num_envs:>7} "

@@ -39,3 +39,17 @@ def test_the_learning_step_times_on_a_random_rollout_of_the_iterations_shape():
     samples = 16 * config.ppo.unroll_length
     assert row["learn_seconds_per_iteration"] > 0
     assert row["learn_samples_per_s"] == pytest.approx(samples / row["learn_seconds_per_iteration"])
+
+
+def test_learn_variants_write_one_row_per_variant_with_the_rate_over_the_first(tmp_path):
+    import json
+
+    out = tmp_path / "learn.json"
+    tiny = ["env.terrain.levels=(0,)", "env.terrain.num_variants=1", "env.terrain.tile_size=4.0",
+            "ppo.unroll_length=4", "ppo.policy_hidden_sizes=(16,)", "ppo.value_hidden_sizes=(16,)"]
+    bench.main(["--envs", "8", "--learn", "--variants", "ppo.matmul_precision=bfloat16",
+                "--out", str(out)] + [arg for pair in tiny for arg in ("--set", pair)])
+    rows = json.loads(out.read_text())["results"]
+    assert [r["variant"] for r in rows] == [[], ["ppo.matmul_precision=bfloat16"]]
+    assert all(r["num_envs"] == 8 and r["learn_samples_per_s"] > 0 for r in rows)
+    assert rows[0]["over_first"] == 1.0
