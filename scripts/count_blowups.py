@@ -1,7 +1,7 @@
 """Counts simulation blow-ups under random actions on Stones-Everywhere (the blow-up guard's trigger).
 
     python scripts/count_blowups.py [--levels 0 1] [--envs 256] [--steps 300] [--unbounded]
-                                    [--knee-collision] [--terms]
+                                    [--knee-collision] [--terms] [--set sim.timestep=0.01 ...]
 
 Each step draws actions from N(0, 1) (the initial policy's spread), steps every env and counts the
 env-steps whose state blew up (non-finite, or faster than `termination.blowup_speed`).
@@ -21,6 +21,7 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
+import bench  # noqa: E402
 import envs  # noqa: E402
 from configs import se  # noqa: E402
 from envs import hfield_contacts  # noqa: E402
@@ -38,9 +39,14 @@ def main(argv=None):
                         help="knee spheres collide with the terrain too (env.sim.knee_collision)")
     parser.add_argument("--terms", action="store_true",
                         help="each reward term's sum per second over the episodes that ended")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="override an env config value, e.g. sim.timestep=0.01")
     args = parser.parse_args(argv)
 
-    config = se.get_config().env
+    try:
+        config = bench.apply_overrides(se.get_config().env, args.set)
+    except ValueError as error:
+        parser.error(str(error))
     config.terrain.update(levels=tuple(args.levels), num_variants=args.variants)
     config.sim.knee_collision = args.knee_collision
     env = envs.make("navigation", config)  # installs the bound
@@ -62,7 +68,8 @@ def main(argv=None):
                 term_sums[key[4:]] = term_sums.get(key[4:], 0.0) + float(np.sum(np.asarray(value)[done]))
     print(f"{'MJX collider' if args.unbounded else 'bounded depth'}: {blowups} blow-ups in "
           f"{args.envs * args.steps} env-steps ({ends} episodes ended), levels {args.levels}"
-          f"{', knees collide' if args.knee_collision else ''}")
+          f"{', knees collide' if args.knee_collision else ''}"
+          f"{', ' + ' '.join(args.set) if args.set else ''}")
     if args.terms:
         print(f"reward per second over {ends} ended episodes ({ended_time:.1f} s):")
         for name, total in sorted(term_sums.items(), key=lambda kv: kv[1]):
