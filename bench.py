@@ -15,8 +15,8 @@
 (d) `--scaling`: (c) on 1, 2, ... devices at the same envs per device (data parallel,
     agents/parallel.py), with the speed-up over the first count.
 (e) `--variants`: (a) alone for the config as given and then for each variant (comma-separated
-    KEY=VALUE groups, on top of `--set`), each on its own freshly built env, with the rate over the
-    first: solver settings compared in one process on one GPU. With `--learn`, the learning step
+    KEY=VALUE groups, on top of `--set`), each variant of the env settings on a freshly built env,
+    with the rate over the first: solver settings compared in one process on one GPU. With `--learn`, the learning step
     alone (RND, GAE, the augmented epochs) on a random rollout instead: e.g. matmul precisions.
 
 Both start from the env's reset states on the Stones-Everywhere grid and run `--steps` steps inside

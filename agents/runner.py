@@ -97,7 +97,9 @@ def env_steps_of(meta: dict, ckpt_dir: str) -> int:
     since 2026-12-15); a checkpoint without it cannot be resumed with a true count."""
     if "env_steps" not in meta:
         raise ValueError(f"checkpoint {ckpt_dir} has no env_steps in its meta (saved before "
-                         f"2026-12-15?); start a new workdir with --init {ckpt_dir} instead")
+                         f"2026-12-15?), so a resumed run would miscount its env-steps; start a "
+                         f"new workdir instead (run_specialist.py --init {ckpt_dir} starts from "
+                         f"its weights)")
     return int(meta["env_steps"])
 
 

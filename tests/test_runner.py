@@ -64,7 +64,7 @@ def test_tiny_generalist_trains_logs_checkpoints_and_resumes(tiny_generalist):
 
 def test_a_checkpoint_without_its_env_step_count_is_refused_for_resume():
     assert runner.env_steps_of({"env_steps": 123}, "ckpt") == 123
-    with pytest.raises(ValueError, match="ckpt has no env_steps.*--init ckpt"):
+    with pytest.raises(ValueError, match="ckpt has no env_steps.*new workdir.*--init ckpt"):
         runner.env_steps_of({"config": {}}, "ckpt")
 
 
