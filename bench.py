@@ -16,8 +16,9 @@
     agents/parallel.py), with the speed-up over the first count.
 (e) `--variants`: (a) alone for the config as given and then for each variant (comma-separated
     KEY=VALUE groups, on top of `--set`), each variant of the env settings on a freshly built env,
-    with the rate over the first: solver settings compared in one process on one GPU. With `--learn`, the learning step
-    alone (RND, GAE, the augmented epochs) on a random rollout instead: e.g. matmul precisions.
+    with the rate over the first: solver settings compared in one process on one GPU. With
+    `--learn`, the learning step alone (RND, GAE, the augmented epochs) on a random rollout
+    instead: e.g. matmul precisions.
 
 Both start from the env's reset states on the Stones-Everywhere grid and run `--steps` steps inside
 one `jax.lax.scan`; the time excludes compilation (one warm-up call first). `--set KEY=VALUE`
@@ -91,16 +92,22 @@ def bench_env(env, num_envs: int, steps: int, seed: int = 0, physics_only: bool 
             "env_over_physics_time": env_s / physics_s}
 
 
-def bench_train(env, config, num_envs: int, num_devices: int = 1, seed: int = 0) -> dict:
-    """Env-steps/s of whole training iterations (the second and third, after compilation), the
-    envs split over `num_devices` devices."""
+def _trainer(env, config, num_envs: int, seed: int, num_devices: int = 1):
+    """A trainer for `config` at `num_envs` envs over `num_devices` devices, and its placed
+    initial state."""
     from agents import parallel
     from agents.ppo import Trainer
 
     config = config_dict.ConfigDict(config.to_dict())
     config.ppo.num_envs = num_envs
     trainer = Trainer(env, config, parallel.make_mesh(num_devices))
-    state = trainer.place(trainer.init(jax.random.PRNGKey(seed)))
+    return trainer, trainer.place(trainer.init(jax.random.PRNGKey(seed)))
+
+
+def bench_train(env, config, num_envs: int, num_devices: int = 1, seed: int = 0) -> dict:
+    """Env-steps/s of whole training iterations (the second and third, after compilation), the
+    envs split over `num_devices` devices."""
+    trainer, state = _trainer(env, config, num_envs, seed, num_devices)
     env_state = trainer.reset_envs(jax.random.PRNGKey(seed + 1))
     state, env_state, _ = trainer.iteration(state, env_state, jax.random.PRNGKey(2))
     jax.block_until_ready(state)
@@ -122,12 +129,7 @@ def bench_learn(env, config, num_envs: int, seed: int = 0) -> dict:
     """Seconds of the learning step alone (`Trainer.learn`: RND reward, GAE, the epochs of
     augmented minibatches, the normalizer update) on a random rollout of a training iteration's
     shape: how much of (c) is not simulation."""
-    from agents.ppo import Trainer
-
-    config = config_dict.ConfigDict(config.to_dict())
-    config.ppo.num_envs = num_envs
-    trainer = Trainer(env, config)
-    state = trainer.place(trainer.init(jax.random.PRNGKey(seed)))
+    trainer, state = _trainer(env, config, num_envs, seed)
     steps, obs_size, action_size = config.ppo.unroll_length, env.observation_size, env.action_size
     keys = jax.random.split(jax.random.PRNGKey(seed + 1), 4)
     action = jax.random.normal(keys[1], (steps, num_envs, action_size))
