@@ -7,5 +7,26 @@ Variants (`configs/se.py:VARIANT[,VARIANT]`): `no_curriculum`, `no_curiosity`, `
 from configs import common
 
 
+def generalist_settings(config):
+    """Where the generalist departs from the paper's tables or from legged_gym's PPO defaults (the
+    paper gives neither the discount nor the entropy bonus), each for a measured reason:
+
+      - "Move in Direction" for the first 1000 iterations, not 150: ended at 150, the robots stop
+        closing in on their targets (remaining-distance ratio 0.88 -> 0.92 over 75 iterations),
+        kept on they keep closing in (0.79 -> 0.64); results/mid_duration_cpu.md.
+      - discount 0.995, not 0.99: "Position Tracking" pays only in the last 2 s of a 5-7 s episode;
+        from the same checkpoint 0.995 doubled the success rate after ~250 iterations on flat
+        ground (11.8 % vs 5.9 %); results/discount_cpu.md.
+      - no entropy bonus: with it the action std rose (0.98 -> 1.01) in the standing phase, without
+        it the std falls as the policy sharpens and nothing else changed; results/entropy_cpu.md.
+    The termination penalty (-50 once) and the initial std (0.5) are env and PPO defaults, with
+    their reasons there (envs/rewards.py, results/ab1_h200.md).
+    """
+    config.env.rewards.move_in_direction.iterations = 1000
+    config.ppo.discount = 0.995
+    config.ppo.entropy_coef = 0.0
+    return config
+
+
 def get_config(variants: str = "proposed"):
-    return common.apply_variants(common.base_config("navigation"), variants)
+    return common.apply_variants(generalist_settings(common.base_config("navigation")), variants)

@@ -83,6 +83,8 @@ def main(argv=None):
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override an env config value, e.g. sim.iterations=2")
     args = parser.parse_args(argv)
+    if any(item.split("=", 1)[0].strip() == "sim.cone" for item in args.set):
+        parser.error("the cone is chosen with --cones (each cone gets its own rows), not --set sim.cone")
     print("cone       friction  max foot [N]  sum/weight  steps>700N  base z [m]  slide [m]  fell")
     for cone in args.cones:
         for r in standing(cone, args.frictions, args.robots, args.seconds, overrides=args.set):
