@@ -54,6 +54,13 @@ def apply_variants(config: config_dict.ConfigDict, variants: str) -> config_dict
     return config
 
 
+def generalist_ppo(config: config_dict.ConfigDict) -> config_dict.ConfigDict:
+    """The generalist's PPO departures (discount 0.995, no entropy bonus; reasons in configs/se.py),
+    kept by the specialists too: they finetune its critic, whose values are returns at 0.995."""
+    config.ppo.update(discount=0.995, entropy_coef=0.0)
+    return config
+
+
 def specialist_config(terrain: str, *, episode_length, target_distance, num_iterations: int,
                       variants: str) -> config_dict.ConfigDict:
     """A specialist on a terrain whose course runs along x (paper Sec. II.C, Table I).
@@ -61,7 +68,7 @@ def specialist_config(terrain: str, *, episode_length, target_distance, num_iter
     Targets lie ahead or behind along the course; the robot spawns facing along it (+-0.5 rad) and
     the target heading is the course direction (+-0.3 rad).
     """
-    config = base_config("navigation")
+    config = generalist_ppo(base_config("navigation"))
     config.env.terrain.name = terrain
     config.env.task.update(direction="x", episode_length=episode_length,
                            target_distance=target_distance, spawn_yaw_range=0.5,

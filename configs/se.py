@@ -19,13 +19,12 @@ def generalist_settings(config):
         ground (11.8 % vs 5.9 %); results/discount_cpu.md.
       - no entropy bonus: with it the action std rose (0.98 -> 1.01) in the standing phase, without
         it the std falls as the policy sharpens and nothing else changed; results/entropy_cpu.md.
+    The specialists keep the two PPO settings (`common.generalist_ppo`), not the first.
     The termination penalty (-50 once) and the initial std (0.5) are env and PPO defaults, with
     their reasons there (envs/rewards.py, results/ab1_h200.md).
     """
     config.env.rewards.move_in_direction.iterations = 1000
-    config.ppo.discount = 0.995
-    config.ppo.entropy_coef = 0.0
-    return config
+    return common.generalist_ppo(config)
 
 
 def get_config(variants: str = "proposed"):

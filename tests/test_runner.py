@@ -11,6 +11,7 @@ import sys
 import pytest
 
 from agents import checkpoint, runner
+import envs
 from configs import bb, s2, sb, se
 from tests.conftest import ROOT
 
@@ -68,14 +69,25 @@ def test_a_checkpoint_without_its_env_step_count_is_refused_for_resume():
         runner.env_steps_of({"config": {}}, "ckpt")
 
 
+def test_the_generalist_config_holds_its_measured_departures_in_every_variant():
+    table = envs.default_config("navigation").rewards
+    for variants in ("proposed", "no_curiosity,no_augmentation"):
+        config = se.get_config(variants)
+        assert config.env.rewards.move_in_direction.iterations == 1000
+        assert config.ppo.discount == 0.995 and config.ppo.entropy_coef == 0.0
+    assert table.move_in_direction.iterations == 150  # the paper's, kept for the specialists
+    specialist = s2.get_config()  # finetunes the generalist's critic: same discount
+    assert specialist.ppo.discount == 0.995 and specialist.ppo.entropy_coef == 0.0
+    assert specialist.env.rewards.move_in_direction.iterations == 150
+
+
 @pytest.mark.parametrize("module", [s2, bb, sb])
 def test_specialist_configs_override_the_paper_settings(module):
     config = module.get_config()
     env = config.env
     assert env.task.direction == "x"
-    generalist = se.get_config()
-    if module is sb:
-        assert env.rewards == generalist.env.rewards
+    if module is sb:  # the table's weights (the generalist's own departures stay in configs/se.py)
+        assert env.rewards == envs.default_config("navigation").rewards
         assert env.task.target_distance == (2.5, 4.0) and config.run.num_iterations == 1000
         return
     assert env.rewards.position_tracking.weight == 25.0 and env.rewards.position_tracking.duration == 4
