@@ -31,6 +31,9 @@ from envs import randomize  # noqa: E402
 
 def standing(cone: str, frictions, robots: int, seconds: float, seed: int = 0,
              overrides=()) -> list[dict]:
+    if any(pair.partition("=")[0] == "sim.cone" for pair in overrides):
+        raise ValueError("the cone is chosen with --cones (each cone gets its own rows), "
+                         "not --set sim.cone")
     config = bench.apply_overrides(envs.default_config("navigation"), overrides)
     config.terrain.update(levels=(0,), num_variants=1, tile_size=4.0)
     config.task.episode_length = (seconds + 1.0, seconds + 1.0)
@@ -83,11 +86,13 @@ def main(argv=None):
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override an env config value, e.g. sim.iterations=2")
     args = parser.parse_args(argv)
-    if any(item.split("=", 1)[0].strip() == "sim.cone" for item in args.set):
-        parser.error("the cone is chosen with --cones (each cone gets its own rows), not --set sim.cone")
     print("cone       friction  max foot [N]  sum/weight  steps>700N  base z [m]  slide [m]  fell")
     for cone in args.cones:
-        for r in standing(cone, args.frictions, args.robots, args.seconds, overrides=args.set):
+        try:
+            rows = standing(cone, args.frictions, args.robots, args.seconds, overrides=args.set)
+        except ValueError as error:
+            parser.error(str(error))
+        for r in rows:
             print(f"{r['cone']:<10} {r['friction']:8.2f} {r['max_foot_force']:13.0f} "
                   f"{r['force_sum_over_weight']:11.2f} {r['steps_over_threshold']:11.3f} "
                   f"{r['base_height']:11.3f} {r['slide']:10.3f} {r['fell']:5.2f}")

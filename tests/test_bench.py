@@ -1,11 +1,15 @@
-"""bench.py's config overrides (the timing itself needs a GPU and is not a test)."""
+"""bench.py's config overrides (the timing itself needs a GPU and is not a test), and the scripts
+that take them."""
 
 from __future__ import annotations
+
+import importlib.util
 
 import pytest
 
 import bench
 from configs import se
+from tests.conftest import ROOT
 
 
 def test_overrides_set_values_and_refuse_unknown_keys_and_wrong_types():
@@ -53,3 +57,12 @@ def test_learn_variants_write_one_row_per_variant_with_the_rate_over_the_first(t
     assert [r["variant"] for r in rows] == [[], ["ppo.matmul_precision=bfloat16"]]
     assert all(r["num_envs"] == 8 and r["learn_samples_per_s"] > 0 for r in rows)
     assert rows[0]["over_first"] == 1.0
+
+
+def test_standing_check_refuses_a_cone_override_before_building_anything():
+    spec = importlib.util.spec_from_file_location("standing_check",
+                                                  ROOT / "scripts" / "standing_check.py")
+    standing_check = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(standing_check)
+    with pytest.raises(ValueError, match="--cones"):
+        standing_check.standing("elliptic", [1.0], 1, 0.1, overrides=["sim.cone=pyramidal"])
