@@ -151,8 +151,16 @@ def contact_force(x, c):
 
 
 def dont_wait(x, c):
-    """Penalised (weight < 0) while slower than `speed` and farther than `radius` from the target."""
-    slow = (jnp.linalg.norm(x.lin_vel) < c.speed).astype(jnp.float32)
+    """Penalised (weight < 0) while slower than `speed` and farther than `radius` from the target.
+
+    On the 3-D base velocity (`planar=False`, the table read literally) a robot bobbing in place
+    escapes it: at checkpoint 814 the base moved slower than 0.2 m/s in the plane 74-83 % of the
+    time but in 3-D only 12 % (scripts/gait_check.py, sampled and deterministic policy). On the
+    planar velocity (the default) the same checkpoint closed in faster on its targets over the next
+    90 iterations (remaining-distance ratio 0.667 vs 0.706, results/ab_dont_wait_h200.md).
+    """
+    velocity = x.lin_vel[:2] if c.planar else x.lin_vel
+    slow = (jnp.linalg.norm(velocity) < c.speed).astype(jnp.float32)
     return (1.0 - position_mask(x, c.radius)) * slow
 
 
@@ -202,7 +210,7 @@ def default_config() -> config_dict.ConfigDict:
         torque=dict(weight=-0.00001),
         torque_limit=dict(weight=-0.2, fraction=1.0),
         contact_force=dict(weight=-0.000025, threshold=700.0),
-        dont_wait=dict(weight=-1.0, radius=1.0, speed=0.2),
+        dont_wait=dict(weight=-1.0, radius=1.0, speed=0.2, planar=True),  # see dont_wait()
         move_in_direction=dict(weight=1.0, iterations=150),
         stand_still=dict(weight=-1.0, radius=0.25, angle=0.5, duration=1.0, linear_factor=2.5,
                          angular_factor=1.0),

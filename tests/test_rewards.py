@@ -88,6 +88,12 @@ def test_exploration_and_target_terms():
     assert _value("dont_wait", slow_far) == pytest.approx(-1 * DT)
     assert _value("dont_wait", _inputs(lin_vel=jnp.array([0.1, 0.0, 0.0]))) == 0.0  # within 1 m
     assert _value("dont_wait", _inputs(distance=jnp.array(3.0))) == 0.0  # moving at 1 m/s
+    # Bobbing in place at 0.3 m/s escapes it on the 3-D velocity, not on the planar one (default).
+    bobbing = _inputs(lin_vel=jnp.array([0.1, 0.0, 0.3]), distance=jnp.array(3.0))
+    literal = rewards.default_config()
+    literal.dont_wait.planar = False
+    assert _value("dont_wait", bobbing) == pytest.approx(-1 * DT)
+    assert _value("dont_wait", bobbing, literal) == 0.0
     # cos of the angle between (0.6, 0.8) and (1, 0) is 0.6; off after 150 iterations.
     assert _value("move_in_direction", _inputs()) == pytest.approx(DT * 0.6, rel=1e-5)
     assert _value("move_in_direction", _inputs(iteration=jnp.array(150))) == 0.0
