@@ -60,8 +60,9 @@ PUSH_ONSET = (0.1, 0.5)  # fractions of the episode: the push comes while the ro
 WAYPOINT_HEADING_TOLERANCE = 0.5  # rad: a segment ends early once this close to its heading
 
 
-def load_policy(ckpt_dir: str):
-    """(training config, deterministic policy obs -> action) of a run's latest checkpoint."""
+def load_training(ckpt_dir: str):
+    """(training config, trainer, training state) of a run's latest checkpoint; the trainer has
+    the networks but no env (it cannot train)."""
     step, meta = checkpoint.read_meta(ckpt_dir)
     # The saved values over today's defaults: settings added since the run take their defaults.
     config = common.base_config(meta["config"]["env_name"])
@@ -78,8 +79,15 @@ def load_policy(ckpt_dir: str):
     trainer = Trainer(spec, config)
     template = runner.checkpoint_template(trainer.init(jax.random.PRNGKey(0)), meta)
     _, restored, _ = checkpoint.restore(ckpt_dir, template, step)
-    policy = trainer.policy(restored["training"], deterministic=True)
-    return config, lambda obs: policy(obs, None)
+    return config, trainer, restored["training"]
+
+
+def load_policy(ckpt_dir: str, deterministic: bool = True):
+    """(training config, policy (obs [..., O], rng=None) -> action [..., A]) of a run's latest
+    checkpoint: the Gaussian's mean when `deterministic`, else a sample as in training (needs rng)."""
+    config, trainer, training = load_training(ckpt_dir)
+    policy = trainer.policy(training, deterministic=deterministic)
+    return config, lambda obs, rng=None: policy(obs, rng)
 
 
 def eval_env_config(train_config, terrain: str, levels, distance: float, num_terrains: int):

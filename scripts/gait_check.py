@@ -1,14 +1,23 @@
-"""Where a policy's base motion goes: toward the target, or back and forth in place.
+"""Where a policy's base motion goes, and whether its critic sees the target.
 
-    python scripts/gait_check.py --ckpt DIR [--level 0] [--robots 32] [--distance 3]
+    python scripts/gait_check.py --ckpt DIR [--level 0] [--robots 32] [--distance 3] [--sampled]
+                                 [--critic]
 
 One episode per robot, as `evaluate.py` runs them (deterministic policy, noise and physics
-randomization on, pushes off). Per control step it takes the base's planar velocity v and the unit
-direction u to the target, and prints the means over robots and steps of |v|, of v . u (the speed
-toward the target), of cos<v, u> ("Move in Direction") and of 1(|v| < 0.2) ("Don't wait"), and the
-mean net displacement toward the target. A base that sways earns "Move in Direction" and escapes
-"Don't wait" without getting anywhere: then |v| and cos are high while v . u and the displacement
-stay small.
+randomization on, pushes off); `--sampled` draws the actions from the policy's Gaussian as training
+does. Per control step it takes the base's planar velocity v and the unit direction u to the
+target, and prints the means over robots and steps of |v|, of v . u (the speed toward the target),
+of cos<v, u> ("Move in Direction"), of 1(|v| < 0.2) ("slow", what "Don't wait" charges) and of the
+same on the 3-D base velocity ("slow_3d", its charge with `rewards.dont_wait.planar=False`), and the
+mean net displacement toward the target. A base that sways earns "Move in Direction" without
+getting anywhere: then |v| and cos are high while v . u and the displacement stay small.
+
+`--critic` also asks the value network, per window of time left in the episode: its mean value of
+the observed states, the mean discounted return that followed them (the env's reward only, so the
+value also holds the small RND reward), the explained variance 1 - Var(G - V) / Var(G), and its
+mean value of the same states with the target moved straight ahead of the robot to each of
+`--moved` metres. A critic that has learned the task values a near target above a far one,
+most in the last seconds, where "Position Tracking" pays.
 """
 
 from __future__ import annotations
@@ -26,6 +35,57 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 import envs  # noqa: E402
 import evaluate  # noqa: E402
 
+TIME_LEFT_WINDOWS = ((4.0, np.inf), (2.0, 4.0), (0.0, 2.0))  # s; "Position Tracking" pays in the last 2
+
+
+def _block(layout, name: str) -> slice:
+    start = 0
+    for block, size in layout:
+        if block == name:
+            return slice(start, start + size)
+        start += size
+    raise ValueError(f"no observation block {name!r} in {[b for b, _ in layout]}")
+
+
+def discounted_returns(rewards: np.ndarray, acting: np.ndarray, discount: float) -> np.ndarray:
+    """[T, B] discounted sum of each robot's rewards from step t to its episode's end; `acting`
+    [T, B] marks the steps of its first episode (the reward of the step that ended it included)."""
+    returns = np.zeros_like(rewards)
+    following = np.zeros(rewards.shape[1], rewards.dtype)
+    for t in range(rewards.shape[0] - 1, -1, -1):
+        following = np.where(acting[t], rewards[t] + discount * following, 0.0)
+        returns[t] = following
+    return returns
+
+
+def critic_report(trainer, training, layout, obs, rewards, acting, discount, moved) -> list[dict]:
+    """Rows per window of time left: value, return, explained variance, values at moved targets.
+
+    obs [T, B, O] (what the policy acted on), rewards and acting [T, B]."""
+    value = jax.jit(lambda o: trainer.networks.value_network.apply(
+        training.normalizer, training.value_params, o))
+    returns = discounted_returns(rewards, acting, discount)
+    time_left = obs[..., _block(layout, "time_left")][..., 0]
+    target = _block(layout, "target_pos")
+    values = np.asarray(value(obs))
+    at_distance = {}
+    for d in moved:
+        shifted = obs.copy()
+        shifted[..., target] = np.array([d, 0.0], obs.dtype)
+        at_distance[d] = np.asarray(value(shifted))
+    rows = []
+    for low, high in TIME_LEFT_WINDOWS:
+        mask = acting & (time_left >= low) & (time_left < high)
+        if not mask.any():
+            continue
+        v, g = values[mask], returns[mask]
+        rows.append({"time_left_s": f"{low:g}-{high:g}", "steps": int(mask.sum()),
+                     "value": float(v.mean()), "return": float(g.mean()),
+                     "explained_variance": float(1.0 - np.var(g - v) / max(np.var(g), 1e-12)),
+                     **{f"value_target_{d:g}m_ahead": float(at_distance[d][mask].mean())
+                        for d in moved}})
+    return rows
+
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
@@ -34,8 +94,13 @@ def main(argv=None):
     parser.add_argument("--robots", type=int, default=32)
     parser.add_argument("--distance", type=float, default=3.0)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--sampled", action="store_true", help="sample actions as in training")
+    parser.add_argument("--critic", action="store_true", help="also report the value network")
+    parser.add_argument("--moved", type=float, nargs="+", default=[0.0, 0.5, 1.0, 2.0, 4.0],
+                        help="target distances (m, straight ahead) the critic is asked about")
     args = parser.parse_args(argv)
-    config, policy = evaluate.load_policy(args.ckpt)
+    config, trainer, training = evaluate.load_training(args.ckpt)
+    act = trainer.policy(training, deterministic=not args.sampled)
     env = envs.make(config.env_name, evaluate.eval_env_config(
         config, "stones_everywhere", [args.level], args.distance, num_terrains=2))
 
@@ -44,10 +109,11 @@ def main(argv=None):
         state = jax.vmap(env.reset_on_band, in_axes=(0, None))(keys, jnp.int32(0))
         start = state.pipeline_state.qpos[:, :2]
 
-        def one_step(carry, _):
+        def one_step(carry, key):
             state, alive = carry
-            state = jax.vmap(env.step)(state, policy(state.obs))
-            alive = alive & (state.done == 0)
+            obs = state.obs
+            state = jax.vmap(env.step)(state, act(obs, key))
+            acting, alive = alive, alive & (state.done == 0)
             v = state.pipeline_state.qvel[:, :2]
             to_target = state.info["target_pos"] - state.pipeline_state.qpos[:, :2]
             u = to_target / (jnp.linalg.norm(to_target, axis=-1, keepdims=True) + 1e-6)
@@ -55,26 +121,35 @@ def main(argv=None):
             row = {"speed": speed, "toward": jnp.sum(v * u, axis=-1),
                    "cos": jnp.sum(v * u, axis=-1) / (speed + 1e-6),
                    "slow": (speed < 0.2).astype(jnp.float32),
-                   "xy": state.pipeline_state.qpos[:, :2], "alive": alive}
+                   "slow_3d": (jnp.linalg.norm(state.pipeline_state.qvel[:, :3], axis=-1) < 0.2
+                               ).astype(jnp.float32),
+                   "xy": state.pipeline_state.qpos[:, :2], "alive": alive,
+                   "obs": obs, "reward": state.reward, "acting": acting}
             return (state, alive), row
 
         target = state.info["target_pos"]
-        _, rows = jax.lax.scan(one_step, (state, jnp.ones(keys.shape[0], bool)), None,
-                               length=env.max_episode_steps - 1)
+        action_keys = jax.random.split(jax.random.fold_in(keys[0], 1), env.max_episode_steps - 1)
+        _, rows = jax.lax.scan(one_step, (state, jnp.ones(keys.shape[0], bool)), action_keys)
         return rows, start, target
 
     rows, start, target = jax.device_get(episode(jax.random.split(jax.random.PRNGKey(args.seed),
                                                                   args.robots)))
     alive = rows["alive"]
     means = {k: float(np.sum(rows[k] * alive) / np.sum(alive)) for k in ("speed", "toward", "cos",
-                                                                         "slow")}
+                                                                         "slow", "slow_3d")}
     last = np.maximum(alive.sum(axis=0) - 1, 0)
     end = rows["xy"][last, np.arange(args.robots)]
     direction = (target - start) / np.linalg.norm(target - start, axis=-1, keepdims=True)
     means["displacement_toward_m"] = float(np.mean(np.sum((end - start) * direction, axis=-1)))
     means["path_length_m"] = float(np.mean(np.sum(rows["speed"] * alive, axis=0) * env.dt))
     means["seconds_alive"] = float(np.mean(alive.sum(axis=0) * env.dt))
-    print(json.dumps({"level": args.level, "distance": args.distance, **means}, indent=1))
+    report = {"level": args.level, "distance": args.distance, "sampled": args.sampled, **means}
+    if args.critic:
+        report["critic"] = critic_report(trainer, training, env.layout, np.asarray(rows["obs"]),
+                                         np.asarray(rows["reward"]), np.asarray(rows["acting"]),
+                                         float(config.ppo.discount), args.moved)
+    print(json.dumps(report, indent=1))
+    return report
 
 
 if __name__ == "__main__":

@@ -136,6 +136,47 @@ def test_a_wrong_config_key_fails_before_anything_is_built():
     assert result.returncode != 0 and "unknown config variant(s) ['huge']" in result.stderr
 
 
+def test_a_loaded_policy_samples_only_when_asked_and_its_critic_is_asked_about_moved_targets(
+        tiny_generalist):
+    import importlib.util
+
+    import jax
+    import numpy as np
+
+    import evaluate
+    from envs import navigation
+
+    ckpt = str(tiny_generalist[0] / "checkpoints")
+    _, mean = evaluate.load_policy(ckpt)
+    _, sampled = evaluate.load_policy(ckpt, deterministic=False)
+    _, trainer, training = evaluate.load_training(ckpt)
+    size = sum(n for _, n in navigation.LAYOUT)
+    obs = np.random.default_rng(0).normal(size=(6, 3, size)).astype(np.float32)
+    key = jax.random.PRNGKey(1)
+    np.testing.assert_array_equal(mean(obs[0]), mean(obs[0], key))
+    np.testing.assert_array_equal(sampled(obs[0], key), sampled(obs[0], key))
+    assert not np.allclose(sampled(obs[0], key), mean(obs[0]))
+
+    spec = importlib.util.spec_from_file_location("gait_check", ROOT / "scripts" / "gait_check.py")
+    gait_check = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(gait_check)
+    # Two steps in each window of time left; the third robot's episode ends after step 3.
+    time_left = gait_check._block(navigation.LAYOUT, "time_left")
+    obs[..., time_left] = np.array([5.0, 4.5, 3.0, 2.5, 1.0, 0.5])[:, None, None]
+    rewards = np.ones((6, 3), np.float32)
+    acting = np.ones((6, 3), bool)
+    acting[4:, 2] = False
+    returns = gait_check.discounted_returns(rewards, acting, 0.5)
+    np.testing.assert_allclose(returns[:, 0], [1.96875, 1.9375, 1.875, 1.75, 1.5, 1.0])
+    np.testing.assert_allclose(returns[:, 2], [1.875, 1.75, 1.5, 1.0, 0.0, 0.0])
+    rows = gait_check.critic_report(trainer, training, navigation.LAYOUT, obs, rewards, acting,
+                                    0.5, [0.0, 2.0])
+    assert [(r["time_left_s"], r["steps"]) for r in rows] == [("4-inf", 6), ("2-4", 6), ("0-2", 4)]
+    assert rows[2]["return"] == pytest.approx(np.mean([1.5, 1.0] * 2))
+    assert {"value_target_0m_ahead", "value_target_2m_ahead"} <= set(rows[0])
+    assert rows[0]["value_target_0m_ahead"] != rows[0]["value_target_2m_ahead"]
+
+
 def test_evaluate_and_render_a_tiny_generalist(tiny_generalist, tmp_path):
     import os
 
