@@ -9,6 +9,8 @@
 #   PARALLEL=1 bash scripts/device_ab.sh 6 std05 "--config.ppo.init_noise_std=0.5" t50 "..."
 # MINUTES: each run's training time (`run.time_limit_minutes`; compilation comes on top, ~1-2 min).
 # CONFIG (optional): the config path, configs/se.py by default (configs/se.py:tiny for a CPU check).
+# RESUME (optional): a checkpoints folder (e.g. checkpoints/generalist) every run resumes from,
+# copied into its workdir; MINUTES then count from the resumed iteration.
 set -uo pipefail
 minutes=$1
 shift
@@ -35,6 +37,9 @@ fi
 train() {  # NAME OVERRIDES
   local name=$1 overrides=$2
   echo "== $name on $gpu, $(date -u +%FT%TZ): $overrides" | tee "$OUT/$name.log"
+  if [[ -n ${RESUME:-} && ! -d $work/$name/checkpoints ]]; then
+    mkdir -p "$work/$name" && cp -r "$RESUME" "$work/$name/checkpoints"
+  fi
   # shellcheck disable=SC2086  # the overrides are separate words
   timeout -s TERM $(( ${minutes%.*} * 60 + 180 )) python3 run_generalist.py --config "$config" \
     --config.run.time_limit_minutes="$minutes" --config.run.save_every=100000 $overrides \
