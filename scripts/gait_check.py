@@ -1,7 +1,7 @@
 """Where a policy's base motion goes, and whether its critic sees the target.
 
     python scripts/gait_check.py --ckpt DIR [--level 0] [--robots 32] [--distance 3] [--sampled]
-                                 [--critic]
+                                 [--critic] [--symmetry]
 
 One episode per robot, as `evaluate.py` runs them (deterministic policy, noise and physics
 randomization on, pushes off); `--sampled` draws the actions from the policy's Gaussian as training
@@ -18,6 +18,12 @@ value also holds the small RND reward), the explained variance 1 - Var(G - V) / 
 mean value of the same states with the target moved straight ahead of the robot to each of
 `--moved` metres. A critic that has learned the task values a near target above a far one,
 most in the last seconds, where "Position Tracking" pays.
+
+`--symmetry` asks how far the actor is from symmetric, per mirror of the augmentation: over the
+episode's states s, the mean over joints of |mu(M s) - M mu(s)| / sigma, and, for an action a drawn
+from the policy at s, the share of mirrored pairs (M s, M a) whose ratio pi(M a | M s) / pi(a | s)
+lies outside PPO's clip range: the augmented samples reuse the originals' behaviour
+log-probabilities, so this is their clip fraction before any update.
 """
 
 from __future__ import annotations
@@ -34,6 +40,7 @@ import numpy as np
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 import envs  # noqa: E402
 import evaluate  # noqa: E402
+from agents import augment  # noqa: E402
 
 TIME_LEFT_WINDOWS = ((4.0, np.inf), (2.0, 4.0), (0.0, 2.0))  # s; "Position Tracking" pays in the last 2
 
@@ -87,6 +94,31 @@ def critic_report(trainer, training, layout, obs, rewards, acting, discount, mov
     return rows
 
 
+def symmetry_report(trainer, training, env, obs, rng, clip_epsilon: float) -> dict:
+    """{mirror: {"mean_asymmetry_in_std", "clipped_before_update"}} over the states obs [N, O]."""
+    dist = trainer.networks.parametric_action_distribution
+    logits_of = lambda o: trainer.networks.policy_network.apply(  # noqa: E731
+        training.normalizer, training.policy_params, o)
+
+    @jax.jit
+    def per_mirror(obs, rng):
+        logits = logits_of(obs)  # (mean, std), each [N, A]
+        loc, std = logits
+        action = dist.sample_no_postprocessing(logits, rng)
+        rows = {}
+        for kind in augment.MIRRORS:
+            mirrored_logits = logits_of(env.mirror_observation(obs, kind))
+            asymmetry = jnp.abs(mirrored_logits[0] - env.mirror_action(loc, kind)) / std
+            log_ratio = (dist.log_prob(mirrored_logits, env.mirror_action(action, kind))
+                         - dist.log_prob(logits, action))
+            rows[kind] = {"mean_asymmetry_in_std": jnp.mean(asymmetry),
+                          "clipped_before_update": jnp.mean(
+                              jnp.abs(jnp.exp(log_ratio) - 1.0) > clip_epsilon)}
+        return rows
+
+    return jax.tree_util.tree_map(float, jax.device_get(per_mirror(obs, rng)))
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     parser.add_argument("--ckpt", required=True)
@@ -96,6 +128,7 @@ def main(argv=None):
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--sampled", action="store_true", help="sample actions as in training")
     parser.add_argument("--critic", action="store_true", help="also report the value network")
+    parser.add_argument("--symmetry", action="store_true", help="also report the actor's asymmetry")
     parser.add_argument("--moved", type=float, nargs="+", default=[0.0, 0.5, 1.0, 2.0, 4.0],
                         help="target distances (m, straight ahead) the critic is asked about")
     args = parser.parse_args(argv)
@@ -148,6 +181,11 @@ def main(argv=None):
         report["critic"] = critic_report(trainer, training, env.layout, np.asarray(rows["obs"]),
                                          np.asarray(rows["reward"]), np.asarray(rows["acting"]),
                                          float(config.ppo.discount), args.moved)
+    if args.symmetry:
+        acting = np.asarray(rows["acting"])
+        report["symmetry"] = symmetry_report(trainer, training, env, np.asarray(rows["obs"])[acting],
+                                             jax.random.PRNGKey(args.seed + 1),
+                                             float(config.ppo.clip_epsilon))
     print(json.dumps(report, indent=1))
     return report
 

@@ -7,6 +7,7 @@ import os
 import signal
 import subprocess
 import sys
+import types
 
 import pytest
 
@@ -136,7 +137,7 @@ def test_a_wrong_config_key_fails_before_anything_is_built():
     assert result.returncode != 0 and "unknown config variant(s) ['huge']" in result.stderr
 
 
-def test_a_loaded_policy_samples_only_when_asked_and_its_critic_is_asked_about_moved_targets(
+def test_a_loaded_policy_samples_only_when_asked_and_the_gait_check_diagnostics(
         tiny_generalist):
     import importlib.util
 
@@ -144,7 +145,8 @@ def test_a_loaded_policy_samples_only_when_asked_and_its_critic_is_asked_about_m
     import numpy as np
 
     import evaluate
-    from envs import navigation
+    from agents import networks
+    from envs import navigation, symmetry
 
     ckpt = str(tiny_generalist[0] / "checkpoints")
     _, mean = evaluate.load_policy(ckpt)
@@ -175,6 +177,22 @@ def test_a_loaded_policy_samples_only_when_asked_and_its_critic_is_asked_about_m
     assert rows[2]["return"] == pytest.approx(np.mean([1.5, 1.0] * 2))
     assert {"value_target_0m_ahead", "value_target_2m_ahead"} <= set(rows[0])
     assert rows[0]["value_target_0m_ahead"] != rows[0]["value_target_2m_ahead"]
+
+    # An actor whose mean is 0 everywhere (and whose std is the same for all joints) is symmetric:
+    # no asymmetry, no mirrored pair outside the clip range; the trained tiny actor is not.
+    mirrors = types.SimpleNamespace(
+        mirror_observation=lambda o, kind: symmetry.mirror_observation(o, navigation.LAYOUT, kind),
+        mirror_action=symmetry.mirror_joints)
+    states = obs.reshape(-1, size)
+    fresh = trainer.init(jax.random.PRNGKey(0))
+    zero_mean = fresh.replace(policy_params=networks.scale_mean_layer(fresh.policy_params, 0.0))
+    symmetric = gait_check.symmetry_report(trainer, zero_mean, mirrors, states, key, 0.2)
+    assert set(symmetric) == {"lr", "fb", "both"}
+    assert all(r == {"mean_asymmetry_in_std": 0.0, "clipped_before_update": 0.0}
+               for r in symmetric.values())
+    trained = gait_check.symmetry_report(trainer, training, mirrors, states, key, 0.2)
+    assert all(r["mean_asymmetry_in_std"] > 0.0 and 0.0 <= r["clipped_before_update"] <= 1.0
+               for r in trained.values())
 
 
 def test_evaluate_and_render_a_tiny_generalist(tiny_generalist, tmp_path):
