@@ -1,16 +1,22 @@
 """Where a policy's base motion goes, and whether its critic sees the target.
 
-    python scripts/gait_check.py --ckpt DIR [--level 0] [--robots 32] [--distance 3] [--sampled]
+    python scripts/gait_check.py --ckpt DIR [--terrain stones_everywhere] [--level 0] [--robots 32]
+                                 [--distance 3] [--set KEY=VALUE] [--sampled] [--hide-pits]
                                  [--critic] [--symmetry]
 
 One episode per robot, as `evaluate.py` runs them (deterministic policy, noise and physics
-randomization on, pushes off); `--sampled` draws the actions from the policy's Gaussian as training
+randomization on, pushes off), on one tile of `--terrain` (or flat ground, `flat`, to tell the gait
+from the terrain); `--sampled` draws the actions from the policy's Gaussian as training
 does. Per control step it takes the base's planar velocity v and the unit direction u to the
 target, and prints the means over robots and steps of |v|, of v . u (the speed toward the target),
 of cos<v, u> ("Move in Direction"), of 1(|v| < 0.2) ("slow", what "Don't wait" charges) and of the
 same on the 3-D base velocity ("slow_3d", its charge with `rewards.dont_wait.planar=False`), and the
 mean net displacement toward the target. A base that sways earns "Move in Direction" without
 getting anywhere: then |v| and cos are high while v . u and the displacement stay small.
+
+`--hide-pits` replaces the height-scan entries over pits (more than 0.5 m below the scan's median)
+by the median before the policy sees them: a robot that stops at gaps then walks on blind, and
+whether it falls there tells a rational fear of them from a shy one.
 
 `--critic` also asks the value network, per window of time left in the episode: its mean value of
 the observed states, the mean discounted return that followed them (the env's reward only, so the
@@ -38,10 +44,13 @@ import jax.numpy as jnp
 import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
+import bench  # noqa: E402
 import envs  # noqa: E402
 import evaluate  # noqa: E402
 from agents import augment  # noqa: E402
+from terrains import tiles  # noqa: E402
 
+PIT_MARGIN = 0.5  # m; the pits are 1 m deep, stones differ by at most 10 cm
 TIME_LEFT_WINDOWS = ((4.0, np.inf), (2.0, 4.0), (0.0, 2.0))  # s; "Position Tracking" pays in the last 2
 
 
@@ -52,6 +61,14 @@ def _block(layout, name: str) -> slice:
             return slice(start, start + size)
         start += size
     raise ValueError(f"no observation block {name!r} in {[b for b, _ in layout]}")
+
+
+def hide_pits(obs: jax.Array, scan: slice) -> jax.Array:
+    """[B, O] observations with the height-scan block's pit entries (base height minus terrain
+    height more than `PIT_MARGIN` above the block's median) set to that median."""
+    heights = obs[:, scan]
+    median = jnp.median(heights, axis=-1, keepdims=True)
+    return obs.at[:, scan].set(jnp.where(heights > median + PIT_MARGIN, median, heights))
 
 
 def discounted_returns(rewards: np.ndarray, acting: np.ndarray, discount: float) -> np.ndarray:
@@ -122,11 +139,17 @@ def symmetry_report(trainer, training, env, obs, rng, clip_epsilon: float) -> di
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     parser.add_argument("--ckpt", required=True)
+    parser.add_argument("--terrain", default="stones_everywhere",
+                        choices=tiles.TERRAIN_TYPES + ("flat",))
     parser.add_argument("--level", type=int, default=0)
     parser.add_argument("--robots", type=int, default=32)
     parser.add_argument("--distance", type=float, default=3.0)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--sampled", action="store_true", help="sample actions as in training")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="env config override, e.g. sim.knee_collision=True (repeatable)")
+    parser.add_argument("--hide-pits", action="store_true",
+                        help="show the policy flat ground where the scan sees pits")
     parser.add_argument("--critic", action="store_true", help="also report the value network")
     parser.add_argument("--symmetry", action="store_true", help="also report the actor's asymmetry")
     parser.add_argument("--moved", type=float, nargs="+", default=[0.0, 0.5, 1.0, 2.0, 4.0],
@@ -134,9 +157,14 @@ def main(argv=None):
     args = parser.parse_args(argv)
     config, trainer, training = evaluate.load_training(args.ckpt)
     act = trainer.policy(training, deterministic=not args.sampled)
-    env = envs.make(config.env_name, evaluate.eval_env_config(
-        config, "stones_everywhere", [args.level], args.distance, num_terrains=2))
+    try:
+        env_config = bench.apply_overrides(evaluate.eval_env_config(
+            config, args.terrain, [args.level], args.distance, num_terrains=2), args.set)
+    except ValueError as error:
+        parser.error(str(error))
+    env = envs.make(config.env_name, env_config)
 
+    scan = _block(env.layout, "height_scan")
     @jax.jit
     def episode(keys):
         state = jax.vmap(env.reset_on_band, in_axes=(0, None))(keys, jnp.int32(0))
@@ -144,7 +172,7 @@ def main(argv=None):
 
         def one_step(carry, key):
             state, alive = carry
-            obs = state.obs
+            obs = hide_pits(state.obs, scan) if args.hide_pits else state.obs
             state = jax.vmap(env.step)(state, act(obs, key))
             acting, alive = alive, alive & (state.done == 0)
             v = state.pipeline_state.qvel[:, :2]
@@ -176,7 +204,9 @@ def main(argv=None):
     means["displacement_toward_m"] = float(np.mean(np.sum((end - start) * direction, axis=-1)))
     means["path_length_m"] = float(np.mean(np.sum(rows["speed"] * alive, axis=0) * env.dt))
     means["seconds_alive"] = float(np.mean(alive.sum(axis=0) * env.dt))
-    report = {"level": args.level, "distance": args.distance, "sampled": args.sampled, **means}
+    means["fell"] = float(np.mean(~alive[-1]))
+    report = {"terrain": args.terrain, "set": args.set, "level": args.level, "distance": args.distance,
+              "sampled": args.sampled, "hide_pits": args.hide_pits, **means}
     if args.critic:
         report["critic"] = critic_report(trainer, training, env.layout, np.asarray(rows["obs"]),
                                          np.asarray(rows["reward"]), np.asarray(rows["acting"]),

@@ -142,6 +142,7 @@ def test_a_loaded_policy_samples_only_when_asked_and_the_gait_check_diagnostics(
     import importlib.util
 
     import jax
+    import jax.numpy as jnp
     import numpy as np
 
     import evaluate
@@ -193,6 +194,18 @@ def test_a_loaded_policy_samples_only_when_asked_and_the_gait_check_diagnostics(
     trained = gait_check.symmetry_report(trainer, training, mirrors, states, key, 0.2)
     assert all(r["mean_asymmetry_in_std"] > 0.0 and 0.0 <= r["clipped_before_update"] <= 1.0
                for r in trained.values())
+
+    # Pits (1 m below the stones) vanish from the scan; the stones' heights stay.
+    scan = gait_check._block(navigation.LAYOUT, "height_scan")
+    heights = np.full((2, scan.stop - scan.start), 0.55, np.float32)
+    heights[0, :3] = [1.55, 0.60, 0.50]
+    shown = np.zeros((2, size), np.float32)
+    shown[:, scan] = heights
+    hidden = np.asarray(gait_check.hide_pits(jnp.asarray(shown), scan))[:, scan]
+    np.testing.assert_allclose(hidden[0, :3], [0.55, 0.60, 0.50])
+    np.testing.assert_array_equal(hidden[1], heights[1])
+    with pytest.raises(SystemExit):  # a mistyped override stops before any env is built
+        gait_check.main(["--ckpt", ckpt, "--set", "sim.no_such_key=1"])
 
 
 def test_evaluate_and_render_a_tiny_generalist(tiny_generalist, tmp_path):
