@@ -165,6 +165,7 @@ def main(argv=None):
     env = envs.make(config.env_name, env_config)
 
     scan = _block(env.layout, "height_scan")
+
     @jax.jit
     def episode(keys):
         state = jax.vmap(env.reset_on_band, in_axes=(0, None))(keys, jnp.int32(0))
@@ -205,8 +206,9 @@ def main(argv=None):
     means["path_length_m"] = float(np.mean(np.sum(rows["speed"] * alive, axis=0) * env.dt))
     means["seconds_alive"] = float(np.mean(alive.sum(axis=0) * env.dt))
     means["fell"] = float(np.mean(~alive[-1]))
-    report = {"terrain": args.terrain, "set": args.set, "level": args.level, "distance": args.distance,
-              "sampled": args.sampled, "hide_pits": args.hide_pits, **means}
+    report = {"terrain": args.terrain, "set": args.set, "level": args.level,
+              "distance": args.distance, "sampled": args.sampled, "hide_pits": args.hide_pits,
+              **means}
     if args.critic:
         report["critic"] = critic_report(trainer, training, env.layout, np.asarray(rows["obs"]),
                                          np.asarray(rows["reward"]), np.asarray(rows["acting"]),
