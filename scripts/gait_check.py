@@ -14,9 +14,9 @@ same on the 3-D base velocity ("slow_3d", its charge with `rewards.dont_wait.pla
 mean net displacement toward the target. A base that sways earns "Move in Direction" without
 getting anywhere: then |v| and cos are high while v . u and the displacement stay small.
 
-`--hide-pits` replaces the height-scan entries over pits (more than 0.5 m below the scan's median)
-by the median before the policy sees them: a robot that stops at gaps then walks on blind, and
-whether it falls there tells a rational fear of them from a shy one.
+`--hide-pits` replaces the height-scan entries over pits (more than 0.5 m, `tiles.PIT_THRESHOLD`,
+below the scan's median) by the median before the policy sees them: a robot that stops at gaps
+then walks on blind, and whether it falls there tells a rational fear of them from a shy one.
 
 `--critic` also asks the value network, per window of time left in the episode: its mean value of
 the observed states, the mean discounted return that followed them (the env's reward only, so the
@@ -50,7 +50,6 @@ import evaluate  # noqa: E402
 from agents import augment  # noqa: E402
 from terrains import tiles  # noqa: E402
 
-PIT_MARGIN = 0.5  # m; the pits are 1 m deep, stones differ by at most 10 cm
 TIME_LEFT_WINDOWS = ((4.0, np.inf), (2.0, 4.0), (0.0, 2.0))  # s; "Position Tracking" pays in the last 2
 
 
@@ -64,11 +63,14 @@ def _block(layout, name: str) -> slice:
 
 
 def hide_pits(obs: jax.Array, scan: slice) -> jax.Array:
-    """[B, O] observations with the height-scan block's pit entries (base height minus terrain
-    height more than `PIT_MARGIN` above the block's median) set to that median."""
+    """[B, O] observations with the height-scan block's pit entries set to the block's median.
+
+    The scan holds base height minus terrain height, so an entry lies over a pit when it exceeds
+    the median (the base over the stones) by more than the depth of `tiles.PIT_THRESHOLD`."""
     heights = obs[:, scan]
     median = jnp.median(heights, axis=-1, keepdims=True)
-    return obs.at[:, scan].set(jnp.where(heights > median + PIT_MARGIN, median, heights))
+    pit = heights > median - tiles.PIT_THRESHOLD
+    return obs.at[:, scan].set(jnp.where(pit, median, heights))
 
 
 def discounted_returns(rewards: np.ndarray, acting: np.ndarray, discount: float) -> np.ndarray:
