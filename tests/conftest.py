@@ -23,6 +23,16 @@ sys.path.insert(0, str(ROOT))
 DATA = ROOT / "tests" / "data"
 
 
+def load_script(name: str):
+    """The module of `scripts/NAME.py` (the scripts are not a package)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 @pytest.fixture(scope="session")
 def platform_model():
     """The robot on a 4 m Stones-Everywhere heightfield tile; it spawns on the flat platform."""

@@ -3,13 +3,11 @@ that take them."""
 
 from __future__ import annotations
 
-import importlib.util
-
 import pytest
 
 import bench
 from configs import se
-from tests.conftest import ROOT
+from tests.conftest import load_script
 
 
 def test_overrides_set_values_and_refuse_unknown_keys_and_wrong_types():
@@ -60,9 +58,6 @@ def test_learn_variants_write_one_row_per_variant_with_the_rate_over_the_first(t
 
 
 def test_standing_check_refuses_a_cone_override_before_building_anything():
-    spec = importlib.util.spec_from_file_location("standing_check",
-                                                  ROOT / "scripts" / "standing_check.py")
-    standing_check = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(standing_check)
+    standing_check = load_script("standing_check")
     with pytest.raises(ValueError, match="--cones"):
         standing_check.standing("elliptic", [1.0], 1, 0.1, overrides=["sim.cone=pyramidal"])

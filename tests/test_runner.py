@@ -14,7 +14,7 @@ import pytest
 from agents import checkpoint, runner
 import envs
 from configs import bb, s2, sb, se
-from tests.conftest import ROOT
+from tests.conftest import ROOT, load_script
 
 
 @pytest.fixture(scope="module")
@@ -139,8 +139,6 @@ def test_a_wrong_config_key_fails_before_anything_is_built():
 
 def test_a_loaded_policy_samples_only_when_asked_and_the_gait_check_diagnostics(
         tiny_generalist):
-    import importlib.util
-
     import jax
     import jax.numpy as jnp
     import numpy as np
@@ -160,9 +158,7 @@ def test_a_loaded_policy_samples_only_when_asked_and_the_gait_check_diagnostics(
     np.testing.assert_array_equal(sampled(obs[0], key), sampled(obs[0], key))
     assert not np.allclose(sampled(obs[0], key), mean(obs[0]))
 
-    spec = importlib.util.spec_from_file_location("gait_check", ROOT / "scripts" / "gait_check.py")
-    gait_check = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(gait_check)
+    gait_check = load_script("gait_check")
     # Two steps in each window of time left; the third robot's episode ends after step 3.
     time_left = gait_check._block(navigation.LAYOUT, "time_left")
     obs[..., time_left] = np.array([5.0, 4.5, 3.0, 2.5, 1.0, 0.5])[:, None, None]
