@@ -1,56 +1,151 @@
-"""A bound on the depth of MJX's sphere-heightfield contacts, the cause of the simulation blow-ups.
+"""Sphere-heightfield contacts against the heightfield's surface, in place of MJX's prism test.
 
-MJX collides a sphere with a heightfield cell by cell, each cell two triangular prisms, and takes the
-prism face with the best separating axis. Next to a stone the cell between the stone top and the
-pit floor is a prism one cell (2 cm) wide and up to a metre tall. When a foot in the pit touches that
-wall, the projection of its centre on the chosen face can fall outside the face, and the contact is
-then measured to the face's nearest edge point, up to a metre away: MJX reports depths of 0.8-1.5 m
-for a 3 cm foot that is 1-2 cm inside the wall (`tests/test_anymal_d.py` rebuilds one such case), and
-the solver answers with speeds above 100 m/s. Under random actions on Stones-Everywhere levels 0-1,
-35 of 76,800 env-steps blew up this way; with the bound, none (`results/blowups_cpu.md`).
+MJX collides a sphere with a heightfield cell by cell, each cell two triangular prisms (the surface
+triangle over a flat bottom), and tests the sphere against each prism by its face normals only. Where
+a stone meets a pit, the cell between them is a prism 2 cm wide whose top triangle is almost vertical
+(1 m down over 2 cm), and that test goes wrong in two ways:
 
-`install()` wraps MJX's sphere-heightfield collider: a contact deeper than the sphere's radius is
-given the radius as its depth (legitimate foot contacts stay within about 2.5 cm) and a contact point
-on the sphere, along the same normal (the wall's, which pushes the foot out of it). Contacts within
-the radius are unchanged. The wrapper goes into MJX's collider table, so it holds for every MJX model
-in the process; MuJoCo's C collider (used by render.py) is not touched.
+- a sphere near such a prism is separated from it by no face normal, even 30 cm above it, and its
+  closest point is then measured to the nearest edge of the face, with a sign taken from the side of
+  the heightfield frame's origin the point lies on, not from the prism: contacts up to a metre deep
+  for a foot 1-2 cm inside a pit wall (then speeds above 100 m/s, the simulation blow-ups:
+  `results/blowups_cpu.md`), and phantom contacts for knee spheres that stand 30 cm above a stone's
+  edge (in a quarter of the robot-steps of a level-0 episode with `sim.knee_collision=True`,
+  `results/hfield_contacts_cpu.md`), each at the depth bound with a horizontal normal;
+- a contact's normal without an upward component is replaced by the top face's.
+
+`sphere_heightfield` collides the sphere with the surface itself: the two triangles of every cell
+under the sphere, each contact at the closest point of a triangle to the sphere's centre, its normal
+from that point to the centre (a wall's contact pushes horizontally, as a wall does). A centre above
+the surface penetrates by the radius less that distance; a centre under the surface (inside a wall
+or a stone) gets one contact at the nearest surface point, at a depth of the radius, the most a
+centre outside could have (a deeper one only launches the sphere). As in MJX, the contacts kept are
+those within 1 mm of the deepest, up to four, spread over the contact patch.
+
+`install()` puts it in MJX's collider table, so it holds for every MJX model in the process;
+MuJoCo's C collider (used by render.py) is not touched.
 """
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
-from mujoco.mjx._src import collision_driver
+from mujoco.mjx._src import collision_convex, collision_driver, math
 from mujoco.mjx._src.types import GeomType
 
+from terrains import scan
+
 _KEY = (GeomType.HFIELD, GeomType.SPHERE)
+_MANIFOLD_TOLERANCE = 1e-3  # m: contacts this much shallower than the deepest are dropped (MJX's)
 
 
-def _bounded(collider):
-    def collide(m, d, key, geom):
-        """MJX collider signature: geom [pairs, 2] (heightfield, sphere) -> dist [pairs * ncon],
-        pos [pairs * ncon, 3], frame [pairs * ncon, 3, 3] (row 0: the normal)."""
-        dist, pos, frame = collider(m, d, key, geom)
-        sphere = jnp.repeat(geom[:, 1], collider.ncon)
-        radius = m.geom_size[sphere, 0]
-        bounded = jnp.maximum(dist, -radius)
-        on_sphere = d.geom_xpos[sphere] - frame[:, 0, :] * (radius + bounded / 2)[:, None]
-        pos = jnp.where((dist < -radius)[:, None], on_sphere, pos)
-        return bounded, pos, frame
+def closest_point_on_triangle(p: jax.Array, a: jax.Array, b: jax.Array, c: jax.Array) -> jax.Array:
+    """Closest point to p [3] on each triangle (a, b, c) [T, 3] -> [T, 3], by the triangle's
+    Voronoi regions (vertices, edges, face)."""
+    ab, ac, ap = b - a, c - a, p - a
+    dot = lambda u, v: jnp.sum(u * v, axis=-1)
+    d1, d2 = dot(ab, ap), dot(ac, ap)
+    bp, cp = p - b, p - c
+    d3, d4 = dot(ab, bp), dot(ac, bp)
+    d5, d6 = dot(ab, cp), dot(ac, cp)
+    va, vb, vc = d3 * d6 - d5 * d4, d5 * d2 - d1 * d6, d1 * d4 - d3 * d2
+    safe = lambda x: jnp.where(jnp.abs(x) > 1e-12, x, 1e-12)
+    total = safe(va + vb + vc)
+    face = a + ab * (vb / total)[:, None] + ac * (vc / total)[:, None]
+    edge_bc = b + (c - b) * ((d4 - d3) / safe((d4 - d3) + (d5 - d6)))[:, None]
+    edge_ac = a + ac * (d2 / safe(d2 - d6))[:, None]
+    edge_ab = a + ab * (d1 / safe(d1 - d3))[:, None]
+    # The regions in order of precedence: the first that holds gives the point.
+    regions = [
+        ((d1 <= 0) & (d2 <= 0), a),
+        ((d3 >= 0) & (d4 <= d3), b),
+        ((vc <= 0) & (d1 >= 0) & (d3 <= 0), edge_ab),
+        ((d6 >= 0) & (d5 <= d6), c),
+        ((vb <= 0) & (d2 >= 0) & (d6 <= 0), edge_ac),
+        ((va <= 0) & (d4 - d3 >= 0) & (d5 - d6 >= 0), edge_bc),
+    ]
+    point = face
+    for holds, candidate in reversed(regions):
+        point = jnp.where(holds[:, None], candidate, point)
+    return point
 
-    collide.ncon = collider.ncon
-    collide.unbounded = collider
-    return collide
+
+def _surface_height(h, x: jax.Array, y: jax.Array) -> jax.Array:
+    """Height of the heightfield's surface (heightfield frame) at (x, y), on MuJoCo's triangles."""
+    resolution = 2 * h.size[0] / (h.ncol - 1)  # square cells, as the terrain grid has
+    hmap = scan.HeightMap(heights=h.data.T * h.size[2], origin=-jnp.asarray(h.size[:2]),
+                          resolution=resolution)
+    return scan.height_at(hmap, jnp.stack([x, y]))
+
+
+def _triangles(h, centre: jax.Array, radius: jax.Array, subgrid_size) -> jax.Array:
+    """The surface triangles [2 * cells, 3 vertices, 3] of the sub-grid of cells under the sphere."""
+    dx, dy = 2 * h.size[0] / (h.ncol - 1), 2 * h.size[1] / (h.nrow - 1)
+    col0 = jnp.floor((centre[0] - radius + h.size[0]) / dx).astype(int)
+    row0 = jnp.floor((centre[1] - radius + h.size[1]) / dy).astype(int)
+    rows = jnp.repeat(jnp.arange(subgrid_size[1]), subgrid_size[0])
+    cols = jnp.tile(jnp.arange(subgrid_size[0]), subgrid_size[1])
+    col = jnp.clip(col0 + cols, 0, h.ncol - 2)
+    row = jnp.clip(row0 + rows, 0, h.nrow - 2)
+
+    def vertex(c, r):
+        return jnp.stack([dx * (col + c) - h.size[0], dy * (row + r) - h.size[1],
+                          h.data[col + c, row + r] * h.size[2]], axis=-1)
+
+    v00, v10, v01, v11 = vertex(0, 0), vertex(1, 0), vertex(0, 1), vertex(1, 1)
+    # MuJoCo's split of a cell: (0,0)-(1,1)-(0,1) and (0,0)-(1,0)-(1,1).
+    return jnp.concatenate([jnp.stack([v00, v11, v01], axis=1),
+                            jnp.stack([v00, v10, v11], axis=1)])
+
+
+def _unique_points(idx: jax.Array, pos: jax.Array) -> jax.Array:
+    """[4] bool: the chosen contacts that neither repeat an earlier one nor sit at its point (two
+    triangles that share an edge give the same closest point on it)."""
+    same = (idx[:, None] == idx[None, :]) | (
+        jnp.sum((pos[:, None] - pos[None, :]) ** 2, axis=-1) < 1e-12)
+    earlier = jnp.tril(jnp.ones((idx.shape[0],) * 2, bool), k=-1)
+    return ~jnp.any(same & earlier, axis=1)
+
+
+@collision_convex.collider(ncon=4)
+def sphere_heightfield(h, s, subgrid_size):
+    """Collider of MJX's signature for one (heightfield, sphere) pair: dist [4] (1 where no
+    contact), pos [4, 3], frame [4, 3, 3] (row 0: the normal, from the terrain to the sphere)."""
+    centre = h.mat.T @ (s.pos - h.pos)
+    radius = s.size[0]
+    triangles = _triangles(h, centre, radius, subgrid_size)
+    closest = closest_point_on_triangle(centre, triangles[:, 0], triangles[:, 1], triangles[:, 2])
+    offset = centre - closest
+    distance = jnp.linalg.norm(offset, axis=-1)
+    face_normal = jnp.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0])
+    face_normal /= jnp.linalg.norm(face_normal, axis=-1, keepdims=True)  # upward by the winding
+    buried = centre[2] < _surface_height(h, centre[0], centre[1])
+    # From a buried centre the way out is from the centre to the surface, the reverse of `offset`.
+    direction = offset / jnp.maximum(distance, 1e-9)[:, None] * jnp.where(buried, -1.0, 1.0)
+    normal = jnp.where((distance > 1e-9)[:, None], direction, face_normal)
+    nearest = jnp.arange(distance.shape[0]) == jnp.argmin(distance)
+    dist = jnp.where(buried, jnp.where(nearest, -radius, 1.0), distance - radius)
+    pos = closest + normal * (dist / 2)[:, None]  # midway between the surface and the sphere
+
+    touching = dist < jnp.minimum(0.0, dist.min() + _MANIFOLD_TOLERANCE)
+    idx = collision_convex._manifold_points(pos, touching, jnp.mean(normal, axis=0))
+    dist, pos, normal = dist[idx], pos[idx], normal[idx]
+    dist = jnp.where(_unique_points(idx, pos), dist, 1.0)
+    pos = jax.vmap(lambda p: h.mat @ p + h.pos)(pos)
+    normal = jax.vmap(lambda n: h.mat @ n)(normal)
+    return dist, pos, jax.vmap(math.make_frame)(normal)
 
 
 def install() -> None:
-    """Puts the bounded collider in MJX's table (once; later calls change nothing)."""
+    """Puts `sphere_heightfield` in MJX's collider table (once; later calls change nothing)."""
     collider = collision_driver._COLLISION_FUNC[_KEY]
-    if not hasattr(collider, "unbounded"):
-        collision_driver._COLLISION_FUNC[_KEY] = _bounded(collider)
+    if not hasattr(collider, "mjx_own"):
+        sphere_heightfield.mjx_own = collider
+        collision_driver._COLLISION_FUNC[_KEY] = sphere_heightfield
 
 
 def uninstall() -> None:
-    """Puts MJX's own collider back (to show what the bound changes); functions traced after this
-    collide without the bound until `install()`."""
+    """Puts MJX's own collider back (to show what ours changes); functions traced after this
+    collide with MJX's until `install()`."""
     collider = collision_driver._COLLISION_FUNC[_KEY]
-    collision_driver._COLLISION_FUNC[_KEY] = getattr(collider, "unbounded", collider)
+    collision_driver._COLLISION_FUNC[_KEY] = getattr(collider, "mjx_own", collider)

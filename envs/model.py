@@ -15,7 +15,8 @@ HFIELD_BASE = 0.3  # m of solid below the heightfield's lowest point (no tunnell
 
 def build_model(grid: TerrainGrid, *, timestep: float = 0.005, iterations: int = 4,
                 ls_iterations: int = 8, impratio: float = 10.0, cone: str = "elliptic",
-                friction: float = 1.0, knee_collision: bool = False) -> mujoco.MjModel:
+                friction: float = 1.0, knee_collision: bool = False,
+                sphere_heightfield: str = "surface") -> mujoco.MjModel:
     """Compiles the robot on `grid`.
 
     Args:
@@ -34,14 +35,17 @@ def build_model(grid: TerrainGrid, *, timestep: float = 0.005, iterations: int =
         1.1-1.2 x down to 0.4 (`results/friction_cone_cpu.md`).
       friction: sliding friction of the terrain (MuJoCo takes the larger of the two geoms').
       knee_collision: let the knee spheres collide with the terrain (the feet always do). Off by
-        default: MJX turns every heightfield contact normal without an upward component into the top
-        face's normal, so a 6 cm knee sphere that gets inside a 1 m pit wall (three 2 cm cells) is
-        launched upward (seen in 6 % of random-action steps on level 9). With the depth bound of
-        `hfield_contacts` they no longer blow up (0 against 2428 in 76,800 random-action env-steps
-        on levels 8-9, `results/blowups_cpu.md`); still off until a GPU run times and trains with
-        them. The knees' probe sites count for the collision penalty either way.
+        default until a GPU run times and trains with them; the knees' probe sites count for the
+        collision penalty either way.
+      sphere_heightfield: "surface" (`envs/hfield_contacts.py`: feet and knees against the
+        heightfield's surface triangles) or "mjx" (MJX's own prism test, which finds knee spheres
+        30 cm above a stone's edge a metre deep in it; kept for comparisons). MJX holds one collider
+        table per process: the last model built sets it for every function traced after.
     """
-    hfield_contacts.install()  # MJX's sphere-heightfield depths are bounded before any step traces
+    if sphere_heightfield not in ("surface", "mjx"):
+        raise ValueError(f"sim.sphere_heightfield must be 'surface' or 'mjx', not {sphere_heightfield!r}")
+    # Before any step traces: the collider table is read when a function is traced.
+    (hfield_contacts.install if sphere_heightfield == "surface" else hfield_contacts.uninstall)()
     spec = mujoco.MjSpec.from_file(str(anymal_d.XML_PATH))
     spec.option.timestep = timestep
     spec.option.iterations = iterations

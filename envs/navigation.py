@@ -53,15 +53,15 @@ def default_config() -> config_dict.ConfigDict:
         terrain=dict(name="stones_everywhere", levels=tuple(range(tiles.NUM_LEVELS)),
                      num_variants=8, tile_size=tiles.TILE_SIZE, resolution=tiles.RESOLUTION, seed=0),
         sim=dict(timestep=0.005, decimation=4, iterations=4, ls_iterations=8, impratio=10.0,
-                 cone="elliptic", friction=1.0, knee_collision=False),
+                 cone="elliptic", friction=1.0, knee_collision=False, sphere_heightfield="surface"),
         control=dict(kp=80.0, kd=2.0, action_scale=0.5, action_clip=10.0),
         task=dict(episode_length=(5.0, 7.0), target_distance=(1.5, 4.9), direction="any",
                   spawn_yaw_range=math.pi, heading_range=math.pi, spawn_jitter=0.2,
                   joint_jitter=0.05, spawn_clearance=0.01, success_radius=0.5),
         # A step whose state is non-finite or moves faster than `blowup_speed` (m/s or rad/s; the
         # drives cap joints near 7.5 rad/s) is a simulation blow-up: MJX's heightfield contacts
-        # launched feet that got inside a pit wall, until envs/hfield_contacts.py bounded their
-        # depth; the guard stays for what the bound does not cover. It ends the episode as a fall,
+        # launched feet that got inside a pit wall, until envs/hfield_contacts.py replaced their
+        # collider; the guard stays for what it does not cover. It ends the episode as a fall,
         # its other reward terms are zeroed and it claims no progress, so one blow-up cannot swamp
         # a batch.
         termination=dict(min_base_height=-0.25, blowup_speed=100.0),
@@ -122,7 +122,8 @@ class NavigationEnv(Env):
         self.mj_model = build_model(self.grid, timestep=sim.timestep, iterations=sim.iterations,
                                     ls_iterations=sim.ls_iterations, impratio=sim.impratio,
                                     cone=sim.cone, friction=sim.friction,
-                                    knee_collision=sim.knee_collision)
+                                    knee_collision=sim.knee_collision,
+                                    sphere_heightfield=sim.sphere_heightfield)
         self.mjx_model = mjx.put_model(self.mj_model)
         self.dt = sim.timestep * sim.decimation
         self.hmap = scan.HeightMap.from_grid(self.grid)

@@ -144,48 +144,68 @@ def test_stands_under_pd_on_flat_ground_in_mjx(platform_model):
     assert np.ptp(trajectory[-steps // 4:, 2]) < 0.005
 
 
-def _foot_beside_a_wall():
-    """A free foot sphere (the robot's radius) in a 1 m pit, 1 cm inside the one-cell (2 cm) slope
-    that a heightfield makes of a stone's side."""
+def _sphere_by_a_stone(centre, radius):
+    """A free sphere by a 1 m stone (columns x >= 0.02 m) on a 2 cm heightfield, whose side is the
+    one-cell slope a heightfield makes of it (x = 0.016 m at 20 cm below the stone's top)."""
     n = 21
     heights = np.zeros((n, n))
-    heights[:, n // 2 + 1:] = 1.0  # the stone: columns x >= 0.02 m
+    heights[:, n // 2 + 1:] = 1.0
     spec = mujoco.MjSpec()
     spec.add_hfield(name="wall", nrow=n, ncol=n, userdata=heights.ravel().tolist(),
                     size=[0.2, 0.2, 1.0, 0.3])
     spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname="wall",
                             pos=[0.0, 0.0, -1.0], contype=0, conaffinity=1)
-    foot = spec.worldbody.add_body(name="foot")
-    foot.add_freejoint()
-    foot.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[anymal_d.FOOT_RADIUS, 0, 0],
-                  contype=1, conaffinity=0, mass=0.1)
+    body = spec.worldbody.add_body(name="sphere")
+    body.add_freejoint()
+    body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[radius, 0, 0], contype=1,
+                  conaffinity=0, mass=0.1)
     model = spec.compile()
     model.hfield_data[:] = heights.ravel()
-    centre = np.array([0.006, 0.003, -0.2])  # the slope is at x = 0.016 m at this height
-    data = mjx.make_data(model).replace(qpos=jnp.concatenate([jnp.asarray(centre),
+    data = mjx.make_data(model).replace(qpos=jnp.concatenate([jnp.asarray(centre, jnp.float32),
                                                               jnp.array([1.0, 0, 0, 0])]))
-    return mjx.put_model(model), data, centre
+    return mjx.put_model(model), data
 
 
-def test_sphere_heightfield_depth_is_bounded_by_the_radius():
+def _touching(centre, radius, ours=True):
+    """dist [k], pos [k, 3], normal [k, 3] of the sphere's contacts, by our collider or MJX's."""
     from envs import hfield_contacts
 
-    hfield_contacts.install()
-    model, data, centre = _foot_beside_a_wall()
-    # A fresh function per call: the collider table is read when a function is traced.
-    contacts = lambda: jax.jit(lambda m, d: mjx.forward(m, d))(model, data)._impl.contact
-    bounded = contacts()
-    hfield_contacts.uninstall()
-    try:
-        unbounded = contacts()
+    model, data = _sphere_by_a_stone(centre, radius)
+    if not ours:
+        hfield_contacts.uninstall()
+    try:  # a fresh function per call: the collider table is read when a function is traced
+        contact = jax.jit(lambda m, d: mjx.forward(m, d))(model, data)._impl.contact
     finally:
         hfield_contacts.install()
-    # MJX's own depth: the nearest edge point of the chosen face is most of a metre away.
-    assert float(jnp.min(unbounded.dist)) < -0.5
-    touching = np.asarray(bounded.dist) < 0
-    assert touching.any()
-    assert float(jnp.min(bounded.dist)) >= -anymal_d.FOOT_RADIUS - 1e-6
-    # Contact points on the foot, normals pushing it out of the wall (towards -x).
-    offsets = np.linalg.norm(np.asarray(bounded.pos)[touching] - centre, axis=1)
-    assert np.all(offsets <= anymal_d.FOOT_RADIUS + 1e-6), offsets
-    assert np.all(np.asarray(bounded.frame)[touching][:, 0, 0] < -0.9)
+    touching = np.asarray(contact.dist) < 0
+    return (np.asarray(contact.dist)[touching], np.asarray(contact.pos)[touching],
+            np.asarray(contact.frame)[touching][:, 0])
+
+
+def test_sphere_heightfield_contacts_follow_the_surface():
+    foot, knee = anymal_d.FOOT_RADIUS, 0.06
+    # A foot 1 cm from the stone's side in the pit: MJX reports most of a metre deep (the sphere
+    # launches); ours the 1 cm gap's depth, pushing the foot away from the wall (-x).
+    centre = np.array([0.006, 0.003, -0.2])
+    assert _touching(centre, foot, ours=False)[0].min() < -0.5
+    dist, pos, normal = _touching(centre, foot)
+    np.testing.assert_allclose(dist.min(), -(foot - 0.010), atol=1e-3)
+    assert np.all(np.linalg.norm(pos - centre, axis=1) <= foot + 1e-6)
+    assert np.all(normal[:, 0] < -0.9)
+    # A knee sphere 30 cm above the stone's edge touches nothing; MJX finds it a metre deep.
+    centre = np.array([0.015, 0.0, 0.3])
+    assert _touching(centre, knee, ours=False)[0].min() < -0.5
+    assert _touching(centre, knee)[0].size == 0
+    # A buried centre (inside the stone) gets one contact at the radius's depth, out the nearest way.
+    dist, _, normal = _touching(np.array([0.1, 0.003, -0.01]), foot)
+    np.testing.assert_allclose(dist, [-foot], atol=1e-6)
+    np.testing.assert_allclose(normal[0], [0.0, 0.0, 1.0], atol=1e-3)
+    # On the stone's flat top, 2 mm deep: MJX's contact depths (one of its four may repeat a
+    # point), the deepest pushing straight up.
+    centre = np.array([0.1, 0.003, foot - 0.002])
+    ours, theirs = _touching(centre, foot), _touching(centre, foot, ours=False)
+    np.testing.assert_allclose(ours[0].min(), -0.002, atol=1e-4)
+    assert np.all(np.min(np.abs(ours[0][:, None] - theirs[0][None]), axis=1) < 1e-4)
+    assert len(theirs[0]) - 1 <= len(ours[0]) <= len(theirs[0])
+    deepest = ours[2][np.argmin(ours[0])]
+    np.testing.assert_allclose(deepest, [0.0, 0.0, 1.0], atol=1e-3)
