@@ -22,8 +22,9 @@ or a stone) gets one contact at the nearest surface point, at a depth of the rad
 centre outside could have (a deeper one only launches the sphere). As in MJX, the contacts kept are
 those within 1 mm of the deepest, up to four, spread over the contact patch.
 
-`install()` puts it in MJX's collider table, so it holds for every MJX model in the process;
-MuJoCo's C collider (used by render.py) is not touched.
+`use("surface")` puts it in MJX's collider table, so it holds for every MJX model in the process
+(`use("mjx")` MJX's own, `use("bounded_mjx")` MJX's with each depth bounded by the radius, this
+project's collider until 2026-12-16); MuJoCo's C collider (used by render.py) is not touched.
 """
 
 from __future__ import annotations
@@ -136,16 +137,34 @@ def sphere_heightfield(h, s, subgrid_size):
     return dist, pos, jax.vmap(math.make_frame)(normal)
 
 
-def install() -> None:
-    """Puts `sphere_heightfield` in MJX's collider table (once; later calls change nothing)."""
-    collider = collision_driver._COLLISION_FUNC[_KEY]
-    if not hasattr(collider, "mjx_own"):
-        sphere_heightfield.mjx_own = collider
-        collision_driver._COLLISION_FUNC[_KEY] = sphere_heightfield
+def _depth_bounded(collider):
+    """MJX's collider with each depth bounded by the sphere's radius and the contact point moved
+    onto the sphere along the same normal (the collider of commits before 2026-12-16; it leaves
+    MJX's phantom contacts in place, at the bound)."""
+    def collide(m, d, key, geom):
+        dist, pos, frame = collider(m, d, key, geom)
+        sphere = jnp.repeat(geom[:, 1], collider.ncon)
+        radius = m.geom_size[sphere, 0]
+        bounded = jnp.maximum(dist, -radius)
+        on_sphere = d.geom_xpos[sphere] - frame[:, 0, :] * (radius + bounded / 2)[:, None]
+        pos = jnp.where((dist < -radius)[:, None], on_sphere, pos)
+        return bounded, pos, frame
+
+    collide.ncon = collider.ncon
+    return collide
 
 
-def uninstall() -> None:
-    """Puts MJX's own collider back (to show what ours changes); functions traced after this
-    collide with MJX's until `install()`."""
-    collider = collision_driver._COLLISION_FUNC[_KEY]
-    collision_driver._COLLISION_FUNC[_KEY] = getattr(collider, "mjx_own", collider)
+_MJX_OWN = collision_driver._COLLISION_FUNC[_KEY]
+_MJX_OWN = getattr(_MJX_OWN, "mjx_own", _MJX_OWN)  # a reimported module finds ours in the table
+COLLIDERS = {"surface": sphere_heightfield, "bounded_mjx": _depth_bounded(_MJX_OWN), "mjx": _MJX_OWN}
+for _collider in COLLIDERS.values():
+    _collider.mjx_own = _MJX_OWN
+
+
+def use(name: str) -> None:
+    """Puts collider `name` of `COLLIDERS` in MJX's table for (heightfield, sphere) pairs: it holds
+    for every function traced after, in every MJX model of the process."""
+    if name not in COLLIDERS:
+        raise ValueError(f"sphere-heightfield collider must be one of {sorted(COLLIDERS)}, "
+                         f"not {name!r}")
+    collision_driver._COLLISION_FUNC[_KEY] = COLLIDERS[name]

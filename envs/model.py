@@ -38,14 +38,12 @@ def build_model(grid: TerrainGrid, *, timestep: float = 0.005, iterations: int =
         default until a GPU run times and trains with them; the knees' probe sites count for the
         collision penalty either way.
       sphere_heightfield: "surface" (`envs/hfield_contacts.py`: feet and knees against the
-        heightfield's surface triangles) or "mjx" (MJX's own prism test, which finds knee spheres
-        30 cm above a stone's edge a metre deep in it; kept for comparisons). MJX holds one collider
-        table per process: the last model built sets it for every function traced after.
+        heightfield's surface triangles), "bounded_mjx" (MJX's prism test with each depth bounded
+        by the radius, the collider of the checkpoints trained before 2026-12-16) or "mjx" (MJX's
+        own, which finds knee spheres 30 cm above a stone's edge a metre deep in it). MJX holds one
+        collider table per process: the last model built sets it for every function traced after.
     """
-    if sphere_heightfield not in ("surface", "mjx"):
-        raise ValueError(f"sim.sphere_heightfield must be 'surface' or 'mjx', not {sphere_heightfield!r}")
-    # Before any step traces: the collider table is read when a function is traced.
-    (hfield_contacts.install if sphere_heightfield == "surface" else hfield_contacts.uninstall)()
+    hfield_contacts.use(sphere_heightfield)  # before any step traces: the table is read then
     spec = mujoco.MjSpec.from_file(str(anymal_d.XML_PATH))
     spec.option.timestep = timestep
     spec.option.iterations = iterations

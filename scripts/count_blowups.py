@@ -1,12 +1,12 @@
 """Counts simulation blow-ups under random actions on Stones-Everywhere (the blow-up guard's trigger).
 
-    python scripts/count_blowups.py [--levels 0 1] [--envs 256] [--steps 300] [--unbounded]
-                                    [--knee-collision] [--terms] [--set sim.timestep=0.01 ...]
+    python scripts/count_blowups.py [--levels 0 1] [--envs 256] [--steps 300] [--knee-collision]
+                                    [--terms] [--set sim.sphere_heightfield=mjx ...]
 
 Each step draws actions from N(0, 1) (the initial policy's spread), steps every env and counts the
 env-steps whose state blew up (non-finite, or faster than `termination.blowup_speed`).
-`--unbounded` uses MJX's own sphere-heightfield collider instead of the depth bound of
-`envs/hfield_contacts.py`, to show what the bound changes. `--terms` also prints what each reward
+`--set sim.sphere_heightfield=mjx` uses MJX's own sphere-heightfield collider instead of
+`envs/hfield_contacts.py`'s, to show what ours changes. `--terms` also prints what each reward
 term costs per second of the episodes that ended (what the initial policy's noise is charged).
 """
 
@@ -24,7 +24,6 @@ import numpy as np  # noqa: E402
 import bench  # noqa: E402
 import envs  # noqa: E402
 from configs import se  # noqa: E402
-from envs import hfield_contacts  # noqa: E402
 
 
 def main(argv=None):
@@ -34,7 +33,6 @@ def main(argv=None):
     parser.add_argument("--envs", type=int, default=256)
     parser.add_argument("--steps", type=int, default=300)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--unbounded", action="store_true", help="MJX's collider, no depth bound")
     parser.add_argument("--knee-collision", action="store_true",
                         help="knee spheres collide with the terrain too (env.sim.knee_collision)")
     parser.add_argument("--terms", action="store_true",
@@ -49,9 +47,7 @@ def main(argv=None):
         parser.error(str(error))
     config.terrain.update(levels=tuple(args.levels), num_variants=args.variants)
     config.sim.knee_collision = args.knee_collision
-    env = envs.make("navigation", config)  # installs the bound
-    if args.unbounded:
-        hfield_contacts.uninstall()
+    env = envs.make("navigation", config)  # installs its sphere-heightfield collider
     state = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(args.seed), args.envs))
     step = jax.jit(jax.vmap(env.step))
     rng = np.random.default_rng(args.seed)
@@ -66,7 +62,7 @@ def main(argv=None):
         for key, value in state.metrics.items():
             if key.startswith("sum/"):
                 term_sums[key[4:]] = term_sums.get(key[4:], 0.0) + float(np.sum(np.asarray(value)[done]))
-    print(f"{'MJX collider' if args.unbounded else 'bounded depth'}: {blowups} blow-ups in "
+    print(f"{config.sim.sphere_heightfield} collider: {blowups} blow-ups in "
           f"{args.envs * args.steps} env-steps ({ends} episodes ended), levels {args.levels}"
           f"{', knees collide' if args.knee_collision else ''}"
           f"{', ' + ' '.join(args.set) if args.set else ''}")

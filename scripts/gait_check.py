@@ -2,7 +2,7 @@
 
     python scripts/gait_check.py --ckpt DIR [--terrain stones_everywhere] [--level 0] [--robots 32]
                                  [--distance 3] [--set KEY=VALUE] [--sampled] [--hide-pits]
-                                 [--critic] [--symmetry]
+                                 [--critic] [--symmetry] [--contacts]
 
 One episode per robot, as `evaluate.py` runs them (deterministic policy, noise and physics
 randomization on, pushes off), on one tile of `--terrain` (or flat ground, `flat`, to tell the gait
@@ -30,6 +30,11 @@ episode's states s, the mean over joints of |mu(M s) - M mu(s)| / sigma, and, fo
 from the policy at s, the share of mirrored pairs (M s, M a) whose ratio pi(M a | M s) / pi(a | s)
 lies outside PPO's clip range: the augmented samples reuse the originals' behaviour
 log-probabilities, so this is their clip fraction before any update.
+
+`--contacts` reports the terrain contacts of the feet and the knee spheres: the share of robot-steps
+with one, their depths, and the share of them that no terrain point can make: the sphere's lowest
+point above the highest terrain under its disk (heights sampled every 1 cm). MJX's own collider
+(`--set sim.sphere_heightfield=mjx`) makes such contacts by the edges of stones.
 """
 
 from __future__ import annotations
@@ -48,6 +53,8 @@ import bench  # noqa: E402
 import envs  # noqa: E402
 import evaluate  # noqa: E402
 from agents import augment  # noqa: E402
+from envs import anymal_d  # noqa: E402
+from terrains import scan as terrain_scan  # noqa: E402
 from terrains import tiles  # noqa: E402
 
 TIME_LEFT_WINDOWS = ((4.0, np.inf), (2.0, 4.0), (0.0, 2.0))  # s; "Position Tracking" pays in the last 2
@@ -138,6 +145,42 @@ def symmetry_report(trainer, training, env, obs, rng, clip_epsilon: float) -> di
     return jax.tree_util.tree_map(float, jax.device_get(per_mirror(obs, rng)))
 
 
+def unreachable(hmap, centres: jax.Array, radius: float, step: float = 0.01) -> jax.Array:
+    """[...] bool: spheres of `radius` at `centres` [..., 3] whose lowest point lies above the
+    highest terrain under their disk (sampled every `step`), so that nothing can touch them."""
+    ticks = np.arange(-radius, radius + 1e-9, step)
+    offsets = np.stack(np.meshgrid(ticks, ticks), axis=-1).reshape(-1, 2)
+    offsets = jnp.asarray(offsets[np.linalg.norm(offsets, axis=1) <= radius], jnp.float32)
+    highest = jnp.max(terrain_scan.height_at(hmap, centres[..., None, :2] + offsets), axis=-1)
+    return centres[..., 2] - radius > highest + 1e-3
+
+
+def contact_report(env, rows) -> dict:
+    """Per sphere class (feet, knees): share of alive robot-steps touching the terrain, the depths
+    (percentiles 1, 50, 99) and the share of contacts `unreachable` says no terrain can make."""
+    model, report = env.mj_model, {}
+    alive = np.asarray(rows["acting"])
+    for name, geoms in (("feet", anymal_d.FOOT_GEOMS), ("knees", anymal_d.KNEE_GEOMS)):
+        ids = np.array([model.geom(g).id for g in geoms])
+        radius = float(model.geom_size[ids[0], 0])
+        contact_geom = np.asarray(rows["contact_geom"])  # [T, B, C]: the contact's sphere
+        touching = (np.asarray(rows["contact_dist"]) < 0) & alive[..., None]
+        mine = touching & np.isin(contact_geom, ids)
+        leg = np.zeros(model.ngeom, int)
+        leg[ids] = np.arange(len(ids))
+        centres = np.take_along_axis(np.asarray(rows["sphere_xpos"][name]),  # [T, B, C, 3]
+                                     leg[contact_geom][..., None], axis=2)
+        none = np.asarray(unreachable(env.hmap, jnp.asarray(centres), radius))
+        depths = -np.asarray(rows["contact_dist"])[mine]
+        report[name] = {
+            "robot_steps_touching": float(mine.any(-1).sum() / max(alive.sum(), 1)),
+            "contacts": int(mine.sum()),
+            "depth_m_p1_p50_p99": ([float(q) for q in np.percentile(depths, [1, 50, 99])]
+                                   if depths.size else []),
+            "unreachable": float(none[mine].mean()) if mine.any() else 0.0}
+    return report
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     parser.add_argument("--ckpt", required=True)
@@ -154,6 +197,8 @@ def main(argv=None):
                         help="show the policy flat ground where the scan sees pits")
     parser.add_argument("--critic", action="store_true", help="also report the value network")
     parser.add_argument("--symmetry", action="store_true", help="also report the actor's asymmetry")
+    parser.add_argument("--contacts", action="store_true",
+                        help="also report the feet's and knees' terrain contacts")
     parser.add_argument("--moved", type=float, nargs="+", default=[0.0, 0.5, 1.0, 2.0, 4.0],
                         help="target distances (m, straight ahead) the critic is asked about")
     args = parser.parse_args(argv)
@@ -167,6 +212,8 @@ def main(argv=None):
     env = envs.make(config.env_name, env_config)
 
     scan = _block(env.layout, "height_scan")
+    spheres = {name: np.array([env.mj_model.geom(g).id for g in geoms])
+               for name, geoms in (("feet", anymal_d.FOOT_GEOMS), ("knees", anymal_d.KNEE_GEOMS))}
 
     @jax.jit
     def episode(keys):
@@ -189,6 +236,11 @@ def main(argv=None):
                                ).astype(jnp.float32),
                    "xy": state.pipeline_state.qpos[:, :2], "alive": alive,
                    "obs": obs, "reward": state.reward, "acting": acting}
+            if args.contacts:
+                contact = state.pipeline_state._impl.contact
+                row.update(contact_dist=contact.dist, contact_geom=contact.geom[..., 1],
+                           sphere_xpos={k: state.pipeline_state.geom_xpos[:, v]
+                                        for k, v in spheres.items()})
             return (state, alive), row
 
         target = state.info["target_pos"]
@@ -220,6 +272,8 @@ def main(argv=None):
         report["symmetry"] = symmetry_report(trainer, training, env, np.asarray(rows["obs"])[acting],
                                              jax.random.PRNGKey(args.seed + 1),
                                              float(config.ppo.clip_epsilon))
+    if args.contacts:
+        report["contacts"] = contact_report(env, rows)
     print(json.dumps(report, indent=1))
     return report
 

@@ -166,17 +166,17 @@ def _sphere_by_a_stone(centre, radius):
     return mjx.put_model(model), data
 
 
-def _touching(centre, radius, ours=True):
-    """dist [k], pos [k, 3], normal [k, 3] of the sphere's contacts, by our collider or MJX's."""
+def _touching(centre, radius, collider="surface"):
+    """dist [k], pos [k, 3], normal [k, 3] of the sphere's contacts by `collider`
+    (`hfield_contacts.COLLIDERS`)."""
     from envs import hfield_contacts
 
     model, data = _sphere_by_a_stone(centre, radius)
-    if not ours:
-        hfield_contacts.uninstall()
+    hfield_contacts.use(collider)
     try:  # a fresh function per call: the collider table is read when a function is traced
         contact = jax.jit(lambda m, d: mjx.forward(m, d))(model, data)._impl.contact
     finally:
-        hfield_contacts.install()
+        hfield_contacts.use("surface")
     touching = np.asarray(contact.dist) < 0
     return (np.asarray(contact.dist)[touching], np.asarray(contact.pos)[touching],
             np.asarray(contact.frame)[touching][:, 0])
@@ -185,16 +185,19 @@ def _touching(centre, radius, ours=True):
 def test_sphere_heightfield_contacts_follow_the_surface():
     foot, knee = anymal_d.FOOT_RADIUS, 0.06
     # A foot 1 cm from the stone's side in the pit: MJX reports most of a metre deep (the sphere
-    # launches); ours the 1 cm gap's depth, pushing the foot away from the wall (-x).
+    # launches), bounded the radius; ours the depth that 1 cm leaves, pushing the foot away from
+    # the wall (-x).
     centre = np.array([0.006, 0.003, -0.2])
-    assert _touching(centre, foot, ours=False)[0].min() < -0.5
+    assert _touching(centre, foot, "mjx")[0].min() < -0.5
+    np.testing.assert_allclose(_touching(centre, foot, "bounded_mjx")[0].min(), -foot, atol=1e-6)
     dist, pos, normal = _touching(centre, foot)
     np.testing.assert_allclose(dist.min(), -(foot - 0.010), atol=1e-3)
     assert np.all(np.linalg.norm(pos - centre, axis=1) <= foot + 1e-6)
     assert np.all(normal[:, 0] < -0.9)
-    # A knee sphere 30 cm above the stone's edge touches nothing; MJX finds it a metre deep.
+    # A knee sphere 30 cm above the stone's edge touches nothing; MJX finds it a metre deep (the
+    # bound leaves it at the radius).
     centre = np.array([0.015, 0.0, 0.3])
-    assert _touching(centre, knee, ours=False)[0].min() < -0.5
+    assert _touching(centre, knee, "mjx")[0].min() < -0.5
     assert _touching(centre, knee)[0].size == 0
     # A buried centre (inside the stone) gets one contact at the radius's depth, out the nearest way.
     dist, _, normal = _touching(np.array([0.1, 0.003, -0.01]), foot)
@@ -203,9 +206,12 @@ def test_sphere_heightfield_contacts_follow_the_surface():
     # On the stone's flat top, 2 mm deep: MJX's contact depths (one of its four may repeat a
     # point), the deepest pushing straight up.
     centre = np.array([0.1, 0.003, foot - 0.002])
-    ours, theirs = _touching(centre, foot), _touching(centre, foot, ours=False)
+    ours, theirs = _touching(centre, foot), _touching(centre, foot, "mjx")
     np.testing.assert_allclose(ours[0].min(), -0.002, atol=1e-4)
     assert np.all(np.min(np.abs(ours[0][:, None] - theirs[0][None]), axis=1) < 1e-4)
     assert len(theirs[0]) - 1 <= len(ours[0]) <= len(theirs[0])
     deepest = ours[2][np.argmin(ours[0])]
     np.testing.assert_allclose(deepest, [0.0, 0.0, 1.0], atol=1e-3)
+    with pytest.raises(ValueError, match="sphere-heightfield collider"):
+        from envs import hfield_contacts
+        hfield_contacts.use("prisms")

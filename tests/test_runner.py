@@ -200,6 +200,15 @@ def test_a_loaded_policy_samples_only_when_asked_and_the_gait_check_diagnostics(
     hidden = np.asarray(gait_check.hide_pits(jnp.asarray(shown), scan))[:, scan]
     np.testing.assert_allclose(hidden[0, :3], [0.55, 0.60, 0.50])
     np.testing.assert_array_equal(hidden[1], heights[1])
+    # No terrain reaches a sphere whose lowest point is above the highest ground under its disk: a
+    # 6 cm sphere 1 cm above a stone top is unreachable, 1 cm into it or 3 cm beside its edge not.
+    from terrains import scan as terrain_scan
+    ground = np.zeros((11, 11), np.float32)
+    ground[:, 6:] = 0.5  # a stone for x >= 0.12 m (2 cm cells)
+    hmap = terrain_scan.HeightMap(jnp.asarray(ground), jnp.zeros(2), 0.02)
+    centres = jnp.array([[0.16, 0.1, 0.57], [0.16, 0.1, 0.55], [0.07, 0.1, 0.3], [0.02, 0.1, 0.07]])
+    np.testing.assert_array_equal(np.asarray(gait_check.unreachable(hmap, centres, 0.06)),
+                                  [True, False, False, True])
     with pytest.raises(SystemExit):  # a mistyped override stops before any env is built
         gait_check.main(["--ckpt", ckpt, "--set", "sim.no_such_key=1"])
 
