@@ -34,8 +34,6 @@ import jax.numpy as jnp
 from mujoco.mjx._src import collision_convex, collision_driver, math
 from mujoco.mjx._src.types import GeomType
 
-from terrains import scan
-
 _KEY = (GeomType.HFIELD, GeomType.SPHERE)
 _MANIFOLD_TOLERANCE = 1e-3  # m: contacts this much shallower than the deepest are dropped (MJX's)
 
@@ -72,11 +70,19 @@ def closest_point_on_triangle(p: jax.Array, a: jax.Array, b: jax.Array, c: jax.A
 
 
 def _surface_height(h, x: jax.Array, y: jax.Array) -> jax.Array:
-    """Height of the heightfield's surface (heightfield frame) at (x, y), on MuJoCo's triangles."""
-    resolution = 2 * h.size[0] / (h.ncol - 1)  # square cells, as the terrain grid has
-    hmap = scan.HeightMap(heights=h.data.T * h.size[2], origin=-jnp.asarray(h.size[:2]),
-                          resolution=resolution)
-    return scan.height_at(hmap, jnp.stack([x, y]))
+    """Height of the heightfield's surface (heightfield frame) at (x, y): MuJoCo's triangles, as
+    `terrains.scan.height_at` takes them, read from MJX's [ncol, nrow] data by four gathers (a
+    scaled or transposed copy of the 5000 x 4000 field would cost more than the collision)."""
+    dx, dy = 2 * h.size[0] / (h.ncol - 1), 2 * h.size[1] / (h.nrow - 1)
+    u = jnp.clip((x + h.size[0]) / dx, 0.0, h.ncol - 1.0)
+    v = jnp.clip((y + h.size[1]) / dy, 0.0, h.nrow - 1.0)
+    col = jnp.clip(jnp.floor(u), 0, h.ncol - 2).astype(int)
+    row = jnp.clip(jnp.floor(v), 0, h.nrow - 2).astype(int)
+    u, v = u - col, v - row
+    z = lambda c, r: h.data[col + c, row + r]
+    lower = (1 - u) * z(0, 0) + (u - v) * z(1, 0) + v * z(1, 1)  # (0,0), (1,0), (1,1)
+    upper = (1 - v) * z(0, 0) + u * z(1, 1) + (v - u) * z(0, 1)  # (0,0), (1,1), (0,1)
+    return jnp.where(u >= v, lower, upper) * h.size[2]
 
 
 def _triangles(h, centre: jax.Array, radius: jax.Array, subgrid_size) -> jax.Array:

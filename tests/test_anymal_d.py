@@ -215,3 +215,23 @@ def test_sphere_heightfield_contacts_follow_the_surface():
     with pytest.raises(ValueError, match="sphere-heightfield collider"):
         from envs import hfield_contacts
         hfield_contacts.use("prisms")
+
+
+def test_closest_point_on_triangle_against_sampling():
+    from envs import hfield_contacts
+
+    rng = np.random.default_rng(0)
+    point = rng.normal(size=3)
+    a, b, c = (rng.normal(size=(300, 3)) for _ in range(3))
+    closest = np.asarray(hfield_contacts.closest_point_on_triangle(
+        jnp.asarray(point), jnp.asarray(a), jnp.asarray(b), jnp.asarray(c)))
+    # On its triangle: barycentric weights in [0, 1].
+    for q, ta, tb, tc in zip(closest, a, b, c):
+        weights, *_ = np.linalg.lstsq(np.stack([tb - ta, tc - ta], axis=1), q - ta, rcond=None)
+        assert weights.min() > -1e-4 and weights.sum() < 1 + 1e-4
+    # No point of the triangle is closer (a 100 x 100 barycentric sampling of each).
+    u, v = np.meshgrid(np.linspace(0, 1, 100), np.linspace(0, 1, 100))
+    u, v = u[u + v <= 1], v[u + v <= 1]
+    samples = a[:, None] + u[:, None] * (b - a)[:, None] + v[:, None] * (c - a)[:, None]
+    sampled = np.linalg.norm(samples - point, axis=-1).min(axis=1)
+    assert np.all(np.linalg.norm(closest - point, axis=-1) <= sampled + 1e-5)
