@@ -155,23 +155,29 @@ def unreachable(hmap, centres: jax.Array, radius: float, step: float = 0.01) -> 
     return centres[..., 2] - radius > highest + 1e-3
 
 
+def sphere_ids(model) -> dict:
+    """Geom ids [4] of the feet and of the knee spheres, by class name."""
+    return {name: np.array([model.geom(g).id for g in geoms])
+            for name, geoms in (("feet", anymal_d.FOOT_GEOMS), ("knees", anymal_d.KNEE_GEOMS))}
+
+
 def contact_report(env, rows) -> dict:
     """Per sphere class (feet, knees): share of alive robot-steps touching the terrain, the depths
     (percentiles 1, 50, 99) and the share of contacts `unreachable` says no terrain can make."""
     model, report = env.mj_model, {}
     alive = np.asarray(rows["acting"])
-    for name, geoms in (("feet", anymal_d.FOOT_GEOMS), ("knees", anymal_d.KNEE_GEOMS)):
-        ids = np.array([model.geom(g).id for g in geoms])
-        radius = float(model.geom_size[ids[0], 0])
-        contact_geom = np.asarray(rows["contact_geom"])  # [T, B, C]: the contact's sphere
-        touching = (np.asarray(rows["contact_dist"]) < 0) & alive[..., None]
+    dist = np.asarray(rows["contact_dist"])  # [T, B, C]
+    contact_geom = np.asarray(rows["contact_geom"])  # [T, B, C]: the contact's sphere
+    touching = (dist < 0) & alive[..., None]
+    for name, ids in sphere_ids(model).items():
         mine = touching & np.isin(contact_geom, ids)
         leg = np.zeros(model.ngeom, int)
         leg[ids] = np.arange(len(ids))
         centres = np.take_along_axis(np.asarray(rows["sphere_xpos"][name]),  # [T, B, C, 3]
                                      leg[contact_geom][..., None], axis=2)
+        radius = float(model.geom_size[ids[0], 0])
         none = np.asarray(unreachable(env.hmap, jnp.asarray(centres), radius))
-        depths = -np.asarray(rows["contact_dist"])[mine]
+        depths = -dist[mine]
         report[name] = {
             "robot_steps_touching": float(mine.any(-1).sum() / max(alive.sum(), 1)),
             "contacts": int(mine.sum()),
@@ -212,8 +218,7 @@ def main(argv=None):
     env = envs.make(config.env_name, env_config)
 
     scan = _block(env.layout, "height_scan")
-    spheres = {name: np.array([env.mj_model.geom(g).id for g in geoms])
-               for name, geoms in (("feet", anymal_d.FOOT_GEOMS), ("knees", anymal_d.KNEE_GEOMS))}
+    spheres = sphere_ids(env.mj_model)
 
     @jax.jit
     def episode(keys):
