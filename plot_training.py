@@ -56,6 +56,9 @@ TABLE = (("distance ratio", "episode/distance_ratio"), ("success", "episode/succ
          ("Move in Direction", "episode/move_in_direction"), ("Don't wait", "episode/dont_wait"),
          ("action std", "action_std"), ("return", "episode/return"), ("level mean", "level/mean"),
          ("level max", "level/max"), ("env-steps/s", "steps_per_second"))
+# (column, metric) of `--table` on the lowest level's ended episodes (the per-level metrics).
+LEVEL0_TABLE = (("level-0 distance ratio", "level/distance_ratio"),
+                ("level-0 success", "level/success"), ("level-0 falls", "level/fell"))
 
 
 def table(records: list[dict], window: int) -> str:
@@ -63,8 +66,9 @@ def table(records: list[dict], window: int) -> str:
     weighted by each iteration's ended episodes (an iteration that ended none counts for none),
     the others plain means; the last column is the share of the robots above level 0 at the
     window's end."""
-    lines = ["| iterations | " + " | ".join(name for name, _ in TABLE) + " | above level 0 |",
-             "| --- " * (len(TABLE) + 2) + "|"]
+    columns = TABLE + LEVEL0_TABLE
+    lines = ["| iterations | " + " | ".join(name for name, _ in columns) + " | above level 0 |",
+             "| --- " * (len(columns) + 2) + "|"]
     for start in range(0, len(records), window):
         chunk = records[start:start + window]
         cells = []
@@ -74,6 +78,11 @@ def table(records: list[dict], window: int) -> str:
             weight = sum(w for _, w in pairs)
             value = sum(v * w for v, w in pairs) / weight if weight else float("nan")
             cells.append(f"{value:,.0f}" if metric == "steps_per_second" else f"{value:.3f}")
+        for _, metric in LEVEL0_TABLE:  # weighted by the episodes that ended on level 0
+            pairs = [(r[metric][0], r["level/episodes"][0]) for r in chunk
+                     if metric in r and r["level/episodes"][0] > 0]
+            weight = sum(w for _, w in pairs)
+            cells.append(f"{sum(v * w for v, w in pairs) / weight:.3f}" if weight else "-")
         histogram = chunk[-1].get("level/histogram")
         above = f"{1.0 - histogram[0]:.3f}" if histogram else "-"
         lines.append(f"| {chunk[0]['iteration']}-{chunk[-1]['iteration']} | "

@@ -366,4 +366,18 @@ class Trainer:
             out["level/mean"] = jnp.mean(data["metrics"]["level"][-1])
             out["level/max"] = jnp.max(data["metrics"]["level"][-1])
             out["level/histogram"] = jnp.mean(data["metrics"]["level_hist"][-1], axis=0)
+            out.update(self._per_level_outcomes(data))
+        return out
+
+    @staticmethod
+    def _per_level_outcomes(data) -> dict:
+        """Success, fall and remaining-distance ratio of the episodes that ended on each level
+        ([num_levels] each, NaN where none ended): the means over all levels mix the curriculum's
+        spread into them."""
+        ended = data["done"][..., None] * data["metrics"]["level_hist"]  # [T, B, L]
+        count = jnp.sum(ended, axis=(0, 1))
+        out = {"level/episodes": count}
+        for name in ("success", "fell", "distance_ratio"):
+            total = jnp.sum(data["metrics"][name][..., None] * ended, axis=(0, 1))
+            out["level/" + name] = jnp.where(count > 0, total / jnp.maximum(count, 1.0), jnp.nan)
         return out

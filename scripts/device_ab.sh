@@ -89,6 +89,12 @@ for run in sorted(p.parent for p in pathlib.Path(sys.argv[1]).glob("*/metrics.js
         print(f"{run.name:>12} {error}")
         continue
     means = {k.split("/")[-1]: sum(r.get(k, float("nan")) for r in rows) / len(rows) for k in keys}
+    for k in ("level/distance_ratio", "level/success", "level/fell"):  # on level 0
+        pairs = [(r[k][0], r["level/episodes"][0]) for r in rows
+                 if k in r and r["level/episodes"][0] > 0]
+        weight = sum(w for _, w in pairs)
+        means["level0_" + k.split("/")[-1]] = (sum(v * w for v, w in pairs) / weight
+                                               if weight else float("nan"))
     print(f"{run.name:>12} it {rows[-1]['iteration']:>5} {rows[-1]['env_steps'] / 1e6:6.1f}M steps "
           + " ".join(f"{k} {v:.3f}" for k, v in means.items()))
 PY

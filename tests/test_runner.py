@@ -35,6 +35,10 @@ def test_tiny_generalist_trains_logs_checkpoints_and_resumes(tiny_generalist):
     assert [r["iteration"] for r in records] == [1, 2, 3]
     assert all(k in records[-1] for k in ("loss/rnd_loss", "reward/intrinsic_per_step",
                                           "level/mean", "episode/success"))
+    for record in records:  # per-level outcomes: the ended episodes split over the levels
+        assert sum(record["level/episodes"]) == pytest.approx(record["episodes"])
+        overall = sum(s * n for s, n in zip(record["level/fell"], record["level/episodes"]) if n)
+        assert overall == pytest.approx(record["episode/fell"] * record["episodes"], abs=1e-4)
     assert sorted(p.name for p in (workdir / "checkpoints").iterdir()) == ["2", "3"]
     config = se.get_config("tiny")
     config.run.update(num_iterations=6, time_limit_minutes=1e-9)  # resume; stop after one
@@ -286,7 +290,8 @@ def test_the_table_weights_episode_metrics_by_the_episodes_that_ended():
     records = [{"iteration": 1, "episodes": 3.0, "episode/success": 1.0, "action_std": 0.4},
                {"iteration": 2, "episodes": 1.0, "episode/success": 0.0, "action_std": 0.2},
                {"iteration": 3, "episodes": 0.0, "episode/success": 0.0, "action_std": 0.3,
-                "level/histogram": [0.75, 0.25]}]
+                "level/histogram": [0.75, 0.25], "level/episodes": [2.0, 1.0],
+                "level/success": [0.5, 0.0]}]
     lines = plot_training.table(records, window=2).splitlines()
     header = [c.strip() for c in lines[0].strip("|").split("|")]
     first = dict(zip(header, (c.strip() for c in lines[2].strip("|").split("|"))))
@@ -295,3 +300,4 @@ def test_the_table_weights_episode_metrics_by_the_episodes_that_ended():
     assert first["action std"] == "0.300" and first["above level 0"] == "-"
     assert second["iterations"] == "3-3" and second["success"] == "nan"  # no episode ended
     assert second["above level 0"] == "0.250"
+    assert first["level-0 success"] == "-" and second["level-0 success"] == "0.500"
