@@ -22,6 +22,7 @@ number of devices.
 from __future__ import annotations
 
 import functools
+import math
 from typing import Any
 
 import flax
@@ -95,6 +96,31 @@ def gae(rewards, values, done, bootstrap_value, *, gae_lambda: float, discount: 
         truncation=jnp.zeros_like(rewards), termination=done, rewards=rewards, values=values,
         bootstrap_value=bootstrap_value, lambda_=gae_lambda, discount=discount)
     return returns, returns - values
+
+
+def advantage_spread(advantage, done, fell, *, discount: float, gae_lambda: float) -> dict:
+    """How much of the advantages' spread the falls make, from [T, B] advantages (before their
+    normalization), done and fell flags: the share of the steps a fall's GAE reaches with weight
+    >= 10 % ((discount * gae_lambda)^k >= 0.1, k steps before it in the same episode and rollout)
+    and their share of the summed squared advantage, beside the advantages' std.
+
+    Normalized by one std over the whole batch, the per-step task signal is small wherever rare,
+    large fall penalties set that std."""
+    reach = int(math.log(0.1) / math.log(discount * gae_lambda))
+
+    def steps_to_fall(following, step):  # backwards in time
+        fell_now, done_now = step
+        here = jnp.where(fell_now > 0, 0, jnp.where(done_now > 0, reach + 1, following + 1))
+        return here, here
+
+    _, until = jax.lax.scan(steps_to_fall, jnp.full(done.shape[1:], reach + 1, jnp.int32),
+                            (fell, done), reverse=True)
+    before_fall = (until <= reach).astype(jnp.float32)
+    squared = advantage ** 2
+    return {"advantage/std": jnp.std(advantage),
+            "advantage/before_fall_steps": jnp.mean(before_fall),
+            "advantage/before_fall_square_share": (jnp.sum(squared * before_fall)
+                                                   / jnp.maximum(jnp.sum(squared), 1e-12))}
 
 
 def _strongly_typed(tree):
@@ -286,16 +312,20 @@ class Trainer:
     def _iteration(self, state: TrainingState, env_state, rng):
         rollout_key, learn_key = jax.random.split(rng)
         env_state, data = self._rollout(state, env_state, rollout_key)
-        state, parts, intrinsic = self.learn(state, data, env_state.obs, learn_key)
+        state, parts, intrinsic, advantage = self.learn(state, data, env_state.obs, learn_key)
         metrics = {f"loss/{k}": jnp.mean(v) for k, v in parts.items()}
         metrics.update(self._rollout_metrics(data, intrinsic))
+        if "fell" in data["metrics"]:
+            metrics.update(advantage_spread(advantage, data["done"], data["metrics"]["fell"],
+                                            discount=self.config.ppo.discount,
+                                            gae_lambda=self.config.ppo.gae_lambda))
         metrics["learning_rate"] = state.learning_rate
         metrics["action_std"] = jnp.mean(data["old_scale"])
         return state, env_state, metrics
 
     def learn(self, state: TrainingState, data, last_obs, rng):
         """Steps 2-5 of an iteration on a rollout: (state, loss parts [epochs, minibatches],
-        intrinsic reward [T, B]).
+        intrinsic reward [T, B], GAE advantages [T, B] before their normalization).
 
         `data`: the rollout's records ("obs" [T, B, O], "action", "old_loc", "old_scale" [T, B, A],
         "old_log_prob", "reward", "done" [T, B]); `last_obs` [B, O]: the observation after it.
@@ -317,6 +347,7 @@ class Trainer:
         bootstrap = self.networks.value_network.apply(normalizer, state.value_params, last_obs)
         target_value, advantage = gae(rewards, values, data["done"], bootstrap,
                                       gae_lambda=p.gae_lambda, discount=p.discount)
+        raw_advantage = advantage
         if p.normalize_advantage:
             advantage = (advantage - advantage.mean()) / (advantage.std() + 1e-8)
 
@@ -342,7 +373,7 @@ class Trainer:
             state, parts = jax.lax.scan(epoch, state, jax.random.split(rng, p.num_epochs))
         state = state.replace(normalizer=running_statistics.update(normalizer, data["obs"]),
                               iteration=state.iteration + 1)
-        return state, parts, intrinsic
+        return state, parts, intrinsic, raw_advantage
 
     def _split(self, x, axis: int):
         """`x` with its axis `axis` split over the devices (each computes its part of a gradient)."""

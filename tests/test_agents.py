@@ -35,6 +35,22 @@ def test_gae_matches_a_python_loop():
     np.testing.assert_allclose(np.asarray(returns), expected + values, atol=1e-5)
 
 
+def test_advantage_spread_marks_the_steps_a_fall_reaches():
+    # discount * lambda = 0.4: 0.4^2 >= 0.1 > 0.4^3, so a fall reaches itself and 2 steps back.
+    # Robot 0 falls at step 4; robot 1's episode times out at step 1 (not a fall), then falls at
+    # step 2 of the next one, which began at step 2.
+    done = np.array([[0, 0], [0, 1], [0, 1], [0, 0], [1, 0], [0, 0]], np.float32)
+    fell = np.array([[0, 0], [0, 0], [0, 1], [0, 0], [1, 0], [0, 0]], np.float32)
+    advantage = np.array([[1, 1], [1, 1], [2, 4], [2, 1], [2, 1], [1, 1]], np.float32)
+    out = ppo.advantage_spread(jnp.asarray(advantage), jnp.asarray(done), jnp.asarray(fell),
+                               discount=0.8, gae_lambda=0.5)
+    before_fall = np.array([[0, 0], [0, 0], [1, 1], [1, 0], [1, 0], [0, 0]], bool)
+    assert float(out["advantage/before_fall_steps"]) == pytest.approx(before_fall.mean())
+    assert float(out["advantage/before_fall_square_share"]) == pytest.approx(
+        (advantage[before_fall] ** 2).sum() / (advantage ** 2).sum())
+    assert float(out["advantage/std"]) == pytest.approx(advantage.std(), rel=1e-5)
+
+
 def test_ppo_loss_matches_hand_computation():
     """A fixed Gaussian policy N(loc, scale) and value function, and two samples."""
     loc, scale, value = jnp.array([[0.2], [-0.1]]), jnp.array([[0.5], [0.5]]), jnp.array([1.0, 3.0])
