@@ -15,7 +15,7 @@ HFIELD_BASE = 0.3  # m of solid below the heightfield's lowest point (no tunnell
 
 def build_model(grid: TerrainGrid, *, timestep: float = 0.005, iterations: int = 4,
                 ls_iterations: int = 8, impratio: float = 10.0, cone: str = "elliptic",
-                friction: float = 1.0, knee_collision: bool = False,
+                friction: float = 1.0, knee_collision: bool = True,
                 sphere_heightfield: str = "surface") -> mujoco.MjModel:
     """Compiles the robot on `grid`.
 
@@ -34,9 +34,11 @@ def build_model(grid: TerrainGrid, *, timestep: float = 0.005, iterations: int =
         averaging 4-6 x its weight at 0.5-0.4). On the elliptic cone 4 iterations keep it at
         1.1-1.2 x down to 0.4 (`results/friction_cone_cpu.md`).
       friction: sliding friction of the terrain (MuJoCo takes the larger of the two geoms').
-      knee_collision: let the knee spheres collide with the terrain (the feet always do). Off by
-        default until a GPU run times and trains with them; the knees' probe sites count for the
-        collision penalty either way.
+      knee_collision: let the knee spheres collide with the terrain (the feet always do), as the
+        paper's shanks do; the knees' probe sites count for the collision penalty either way. On
+        by default since an H200 A/B from checkpoint 1665 trained as well with them (falls 0.7 %
+        against 0.9 %) at 0.72 x the bare physics rate (`results/ab_knees_surface_h200.md`);
+        checkpoints up to 1665 were trained without them.
       sphere_heightfield: "surface" (`envs/hfield_contacts.py`: feet and knees against the
         heightfield's surface triangles), "bounded_mjx" (MJX's prism test with each depth bounded
         by the radius, the collider of the checkpoints trained before 2026-12-16) or "mjx" (MJX's

@@ -53,7 +53,7 @@ def default_config() -> config_dict.ConfigDict:
         terrain=dict(name="stones_everywhere", levels=tuple(range(tiles.NUM_LEVELS)),
                      num_variants=8, tile_size=tiles.TILE_SIZE, resolution=tiles.RESOLUTION, seed=0),
         sim=dict(timestep=0.005, decimation=4, iterations=4, ls_iterations=8, impratio=10.0,
-                 cone="elliptic", friction=1.0, knee_collision=False, sphere_heightfield="surface"),
+                 cone="elliptic", friction=1.0, knee_collision=True, sphere_heightfield="surface"),
         control=dict(kp=80.0, kd=2.0, action_scale=0.5, action_clip=10.0),
         task=dict(episode_length=(5.0, 7.0), target_distance=(1.5, 4.9), direction="any",
                   spawn_yaw_range=math.pi, heading_range=math.pi, spawn_jitter=0.2,

@@ -1,6 +1,6 @@
 """Counts simulation blow-ups under random actions on Stones-Everywhere (the blow-up guard's trigger).
 
-    python scripts/count_blowups.py [--levels 0 1] [--envs 256] [--steps 300] [--knee-collision]
+    python scripts/count_blowups.py [--levels 0 1] [--envs 256] [--steps 300] [--[no-]knee-collision]
                                     [--terms] [--set sim.sphere_heightfield=mjx ...]
 
 Each step draws actions from N(0, 1) (the initial policy's spread), steps every env and counts the
@@ -33,8 +33,9 @@ def main(argv=None):
     parser.add_argument("--envs", type=int, default=256)
     parser.add_argument("--steps", type=int, default=300)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--knee-collision", action="store_true",
-                        help="knee spheres collide with the terrain too (env.sim.knee_collision)")
+    parser.add_argument("--knee-collision", action=argparse.BooleanOptionalAction, default=None,
+                        help="knee spheres collide with the terrain too, or not "
+                             "(env.sim.knee_collision; the config's default when not given)")
     parser.add_argument("--terms", action="store_true",
                         help="each reward term's sum per second over the episodes that ended")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -46,7 +47,8 @@ def main(argv=None):
     except ValueError as error:
         parser.error(str(error))
     config.terrain.update(levels=tuple(args.levels), num_variants=args.variants)
-    config.sim.knee_collision = args.knee_collision
+    if args.knee_collision is not None:
+        config.sim.knee_collision = args.knee_collision
     env = envs.make("navigation", config)  # installs its sphere-heightfield collider
     state = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(args.seed), args.envs))
     step = jax.jit(jax.vmap(env.step))
@@ -64,7 +66,7 @@ def main(argv=None):
                 term_sums[key[4:]] = term_sums.get(key[4:], 0.0) + float(np.sum(np.asarray(value)[done]))
     print(f"{config.sim.sphere_heightfield} collider: {blowups} blow-ups in "
           f"{args.envs * args.steps} env-steps ({ends} episodes ended), levels {args.levels}"
-          f"{', knees collide' if args.knee_collision else ''}"
+          f"{', knees collide' if config.sim.knee_collision else ', feet only'}"
           f"{', ' + ' '.join(args.set) if args.set else ''}")
     if args.terms:
         print(f"reward per second over {ends} ended episodes ({ended_time:.1f} s):")
