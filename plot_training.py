@@ -61,6 +61,15 @@ LEVEL0_TABLE = (("level-0 distance ratio", "level/distance_ratio"),
                 ("level-0 success", "level/success"), ("level-0 falls", "level/fell"))
 
 
+def level0_mean(records: list[dict], metric: str) -> float:
+    """A per-level metric's (`level/...`) mean on level 0 over `records`, weighted by the episodes
+    that ended there; NaN when none did."""
+    pairs = [(r[metric][0], r["level/episodes"][0]) for r in records
+             if metric in r and r["level/episodes"][0] > 0]
+    weight = sum(w for _, w in pairs)
+    return sum(v * w for v, w in pairs) / weight if weight else float("nan")
+
+
 def table(records: list[dict], window: int) -> str:
     """A markdown table of `TABLE`'s metrics per `window` consecutive iterations: episode metrics
     weighted by each iteration's ended episodes (an iteration that ended none counts for none),
@@ -78,11 +87,9 @@ def table(records: list[dict], window: int) -> str:
             weight = sum(w for _, w in pairs)
             value = sum(v * w for v, w in pairs) / weight if weight else float("nan")
             cells.append(f"{value:,.0f}" if metric == "steps_per_second" else f"{value:.3f}")
-        for _, metric in LEVEL0_TABLE:  # weighted by the episodes that ended on level 0
-            pairs = [(r[metric][0], r["level/episodes"][0]) for r in chunk
-                     if metric in r and r["level/episodes"][0] > 0]
-            weight = sum(w for _, w in pairs)
-            cells.append(f"{sum(v * w for v, w in pairs) / weight:.3f}" if weight else "-")
+        for _, metric in LEVEL0_TABLE:
+            value = level0_mean(chunk, metric)
+            cells.append("-" if value != value else f"{value:.3f}")
         histogram = chunk[-1].get("level/histogram")
         above = f"{1.0 - histogram[0]:.3f}" if histogram else "-"
         lines.append(f"| {chunk[0]['iteration']}-{chunk[-1]['iteration']} | "
