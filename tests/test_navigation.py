@@ -85,8 +85,9 @@ def test_standing_at_the_target_collects_the_full_tracking_rewards(flat_env, fla
 def test_a_fall_is_penalised_once(flat_env, flat_step):
     state = flat_env.reset(jax.random.PRNGKey(4))
     data = state.pipeline_state
-    state = state.replace(pipeline_state=data.replace(qpos=data.qpos.at[2].set(0.12)))  # base on the floor
-    state = flat_step(state, jnp.zeros(12))
+    # On its back, base on the floor (upright at that height the knee spheres would hold it up).
+    qpos = data.qpos.at[2].set(0.08).at[3:7].set(jnp.array([0.0, 1.0, 0.0, 0.0]))
+    state = flat_step(state.replace(pipeline_state=data.replace(qpos=qpos)), jnp.zeros(12))
     assert float(state.done) == 1.0 and float(state.metrics["fell"]) == 1.0
     weight = flat_env.config.rewards.termination.weight  # charged once, not x dt
     assert float(state.metrics["sum/termination"]) == pytest.approx(weight)
