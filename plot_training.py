@@ -61,13 +61,17 @@ LEVEL0_TABLE = (("level-0 distance ratio", "level/distance_ratio"),
                 ("level-0 success", "level/success"), ("level-0 falls", "level/fell"))
 
 
+def _weighted_mean(pairs: list[tuple[float, float]]) -> float:
+    """Mean of the (value, weight) pairs' values by their weights; NaN when they weigh nothing."""
+    weight = sum(w for _, w in pairs)
+    return sum(v * w for v, w in pairs) / weight if weight else float("nan")
+
+
 def level0_mean(records: list[dict], metric: str) -> float:
     """A per-level metric's (`level/...`) mean on level 0 over `records`, weighted by the episodes
     that ended there; NaN when none did."""
-    pairs = [(r[metric][0], r["level/episodes"][0]) for r in records
-             if metric in r and r["level/episodes"][0] > 0]
-    weight = sum(w for _, w in pairs)
-    return sum(v * w for v, w in pairs) / weight if weight else float("nan")
+    return _weighted_mean([(r[metric][0], r["level/episodes"][0]) for r in records
+                           if metric in r and r["level/episodes"][0] > 0])
 
 
 def table(records: list[dict], window: int) -> str:
@@ -82,10 +86,9 @@ def table(records: list[dict], window: int) -> str:
         chunk = records[start:start + window]
         cells = []
         for _, metric in TABLE:
-            pairs = [(r[metric], r.get("episodes", 1.0) if metric.startswith("episode/") else 1.0)
-                     for r in chunk if metric in r]
-            weight = sum(w for _, w in pairs)
-            value = sum(v * w for v, w in pairs) / weight if weight else float("nan")
+            value = _weighted_mean([(r[metric], r.get("episodes", 1.0)
+                                     if metric.startswith("episode/") else 1.0)
+                                    for r in chunk if metric in r])
             cells.append(f"{value:,.0f}" if metric == "steps_per_second" else f"{value:.3f}")
         for _, metric in LEVEL0_TABLE:
             value = level0_mean(chunk, metric)
