@@ -16,6 +16,17 @@ if "xla_force_host_platform_device_count" not in os.environ.get("XLA_FLAGS", "")
     os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") +
                                f" --xla_force_host_platform_device_count={FAKE_DEVICES}").strip()
 
+# JAX's persistent compilation cache, shared by this process and the run scripts' subprocesses:
+# several tests build the same env or trainer again (a resume, a second run of a script), and on
+# 2 cores compiling them again, not running them, is what takes the time.
+if "JAX_COMPILATION_CACHE_DIR" not in os.environ:
+    import atexit
+    import shutil
+    import tempfile
+
+    os.environ["JAX_COMPILATION_CACHE_DIR"] = tempfile.mkdtemp(prefix="jax-compilation-cache-")
+    atexit.register(shutil.rmtree, os.environ["JAX_COMPILATION_CACHE_DIR"], ignore_errors=True)
+
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]

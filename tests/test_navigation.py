@@ -18,6 +18,13 @@ def stones_batch(stones_env):
     return jax.jit(jax.vmap(stones_env.reset)), jax.jit(jax.vmap(stones_env.step))
 
 
+@pytest.fixture(scope="module")
+def stones_reset_on_band(stones_env):
+    """Jitted: run eagerly, op by op, the curriculum test's one reset made it take 271 s on 2 cores
+    (82 s jitted)."""
+    return jax.jit(jax.vmap(stones_env.reset_on_band))
+
+
 def test_reset_and_step_shapes_no_nan_and_auto_reset(stones_env, stones_batch):
     reset, step = stones_batch
     state = reset(jax.random.split(jax.random.PRNGKey(0), 4))
@@ -44,12 +51,11 @@ def test_reset_and_step_shapes_no_nan_and_auto_reset(stones_env, stones_batch):
     assert hist.shape == (4, 2) and np.all(hist.sum(axis=1) == 1)
 
 
-def test_curriculum_state_moves_with_the_rule(stones_env, stones_batch):
+def test_curriculum_state_moves_with_the_rule(stones_batch, stones_reset_on_band):
     """Zero actions never reach the target. With a random-action baseline no robot can match (ratio
     10) a robot on band 1 stays there; with a baseline every robot matches (0) it is demoted."""
     reset, step = stones_batch
-    state = jax.vmap(stones_env.reset_on_band)(jax.random.split(jax.random.PRNGKey(2), 4),
-                                               jnp.ones(4, jnp.int32))
+    state = stones_reset_on_band(jax.random.split(jax.random.PRNGKey(2), 4), jnp.ones(4, jnp.int32))
     state.info["random_baseline"] = jnp.full((4, 2), 10.0)
     for i in range(80):
         state = step(state, jnp.zeros((4, 12)))
@@ -203,13 +209,13 @@ def test_standing_on_low_friction_has_no_contact_chatter(flat_env, flat_step):
     assert float(state.metrics["sum/contact_force"]) == settled
 
 
-def test_spawn_keeps_the_footprint_on_the_platform_and_the_lowest_foot_just_above_the_terrain(stones_env):
+def test_spawn_keeps_the_footprint_on_the_platform_and_the_lowest_foot_just_above_the_terrain(
+        stones_env, stones_reset_on_band):
     """The spawn jitter keeps every foot's centre on the spawn platform and the lowest foot starts
     `spawn_clearance` above the terrain under it (none sunk into it). Before the bound, and on
     the former 1.2 m platform, feet stood up to 0.2 m past its edge (5 of 128 over a gap)."""
     n = 64
-    state = jax.jit(jax.vmap(stones_env.reset_on_band))(jax.random.split(jax.random.PRNGKey(7), n),
-                                                        jnp.ones(n, jnp.int32))
+    state = stones_reset_on_band(jax.random.split(jax.random.PRNGKey(7), n), jnp.ones(n, jnp.int32))
     feet = np.asarray(state.pipeline_state.site_xpos[:, stones_env._foot_sites])  # [n, 4, 3]
     centres = np.asarray(stones_env._tile_centres)[1, np.asarray(state.info["variant"])]
     offset = np.abs(feet[..., :2] - centres[:, None, :])
