@@ -54,7 +54,7 @@ def test_reset_and_step_shapes_no_nan_and_auto_reset(stones_env, stones_batch):
 def test_curriculum_state_moves_with_the_rule(stones_batch, stones_reset_on_band):
     """Zero actions never reach the target. With a random-action baseline no robot can match (ratio
     10) a robot on band 1 stays there; with a baseline every robot matches (0) it is demoted."""
-    reset, step = stones_batch
+    _, step = stones_batch
     state = stones_reset_on_band(jax.random.split(jax.random.PRNGKey(2), 4), jnp.ones(4, jnp.int32))
     state.info["random_baseline"] = jnp.full((4, 2), 10.0)
     for i in range(80):
