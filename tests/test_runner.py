@@ -240,8 +240,7 @@ def test_evaluate_and_render_a_tiny_generalist(tiny_generalist, tmp_path):
                             "--terrains", "1", "--out", str(tmp_path)])
     assert set(result["success_by_force"]) == set(result["fell_by_force"]) == {"0", "300"}
     assert (tmp_path / "push_recovery_stones_everywhere_level0.png").stat().st_size > 5000
-    # Rendering runs as its own process, as a user runs it: an OSMesa context created late in a
-    # long test process has crashed MuJoCo's renderer.
+    # Rendering runs as its own process, as a user runs it.
     out = tmp_path / "clip.gif"
     result = subprocess.run(
         [sys.executable, "render.py", "--ckpt", str(generalist / "checkpoints"), "--level", "9",
@@ -250,6 +249,33 @@ def test_evaluate_and_render_a_tiny_generalist(tiny_generalist, tmp_path):
         env=dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "osmesa")))
     assert result.returncode == 0, result.stderr[-2000:]
     assert out.read_bytes()[:6] == b"GIF89a" and "frames" in result.stdout
+
+
+def test_target_markers_set_every_field_of_their_scene_slots():
+    import mujoco
+    import numpy as np
+
+    import render
+
+    model = mujoco.MjModel.from_xml_string(
+        "<mujoco><asset><texture name='t' type='2d' builtin='checker' width='8' height='8'/>"
+        "<material name='m' texture='t'/></asset>"
+        "<worldbody><geom type='box' size='.1 .1 .1' material='m'/></worldbody></mujoco>")
+    scene = mujoco.MjvScene(model, maxgeom=3)
+    for geom in scene.geoms:  # what a fresh scene's memory may hold: a stale material id
+        geom.matid, geom.dataid, geom.objid, geom.segid, geom.texcoord = 10**6, 10**6, 7, 7, 1
+    render._add_target(scene, np.array([1.0, 2.0]), np.pi / 2, (0.1, 0.9, 0.2, 0.8))
+    assert scene.ngeom == 2
+    sphere, arrow = scene.geoms[0], scene.geoms[1]
+    assert sphere.type == mujoco.mjtGeom.mjGEOM_SPHERE and arrow.type == mujoco.mjtGeom.mjGEOM_ARROW
+    for geom in (sphere, arrow):
+        assert (geom.matid, geom.dataid, geom.objid, geom.segid, geom.texcoord) == (-1, -1, -1, -1, 0)
+        assert geom.category == mujoco.mjtCatBit.mjCAT_DECOR
+        np.testing.assert_allclose(geom.rgba, (0.1, 0.9, 0.2, 0.8), rtol=1e-6)
+    np.testing.assert_allclose(sphere.pos, (1.0, 2.0, 0.05))
+    np.testing.assert_allclose(arrow.mat.reshape(3, 3)[:, 2], (0.0, 1.0, 0.0), atol=1e-6)  # along +y
+    render._add_target(scene, np.zeros(2), 0.0, (1, 1, 1, 1))  # no room for two more: drawn no more
+    assert scene.ngeom == 2
 
 
 def test_a_course_clip_ends_at_the_fall_or_the_last_waypoint():
