@@ -15,6 +15,12 @@ FAKE_DEVICES = 2
 if "xla_force_host_platform_device_count" not in os.environ.get("XLA_FLAGS", ""):
     os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") +
                                f" --xla_force_host_platform_device_count={FAKE_DEVICES}").strip()
+# The suite is compile-bound (small envs, few steps): XLA's LLVM optimisation passes cost more
+# than they save here (the full suite 38 -> 30 min on 2 cores, results/suite_time_cpu.md). Kept
+# off where a user set their own optimisation level.
+if "xla_backend_optimization_level" not in os.environ["XLA_FLAGS"]:
+    os.environ["XLA_FLAGS"] += (" --xla_backend_optimization_level=0"
+                                " --xla_llvm_disable_expensive_passes=true")
 
 # JAX's persistent compilation cache, shared by this process and the run scripts' subprocesses:
 # several tests build the same env or trainer again (a resume, a second run of a script), and on
@@ -42,6 +48,16 @@ def load_script(name: str):
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
+
+
+# Most of the suite's time is in test_runner.py (a tiny generalist trained, resumed, evaluated,
+# rendered, finetuned); with pytest-xdist's `--dist loadfile` (pyproject.toml) it goes to a worker
+# first so that the other files share the other worker instead of waiting behind it.
+SLOWEST_FIRST = ("test_runner.py",)
+
+
+def pytest_collection_modifyitems(items):
+    items.sort(key=lambda item: item.path.name not in SLOWEST_FIRST)  # stable: file order kept
 
 
 @pytest.fixture(scope="session")

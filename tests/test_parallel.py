@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 
@@ -19,8 +20,9 @@ NUM_FAKE_DEVICES = 4
 
 
 def _run_in_subprocess(function: str, *args: str) -> dict:
+    flags = re.sub(r"--xla_force_host_platform_device_count=\d+", "", os.environ.get("XLA_FLAGS", ""))
     env = dict(os.environ, JAX_PLATFORMS="cpu",
-               XLA_FLAGS=f"--xla_force_host_platform_device_count={NUM_FAKE_DEVICES}")
+               XLA_FLAGS=f"{flags} --xla_force_host_platform_device_count={NUM_FAKE_DEVICES}")
     code = ("import json, sys; from tests import test_parallel as t; "
             f"print(json.dumps(t.{function}(*sys.argv[1:])))")
     result = subprocess.run([sys.executable, "-c", code, *args], cwd=ROOT, env=env,
