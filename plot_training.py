@@ -13,6 +13,7 @@ run's panel.
 from __future__ import annotations
 
 import argparse
+import gzip
 import json
 import pathlib
 
@@ -36,11 +37,13 @@ PANELS = (
 
 
 def read_metrics(run: pathlib.Path) -> list[dict]:
-    """The records of `run`'s metrics.jsonl (a run directory or the file itself)."""
+    """The records of `run`'s metrics.jsonl (a run directory or the file itself, which may be
+    gzipped: `results/` keeps the long logs as `.jsonl.gz`)."""
     path = run / "metrics.jsonl" if run.is_dir() else run
     if not path.exists():
         raise FileNotFoundError(f"no metrics file at {path} (is {run} a run directory?)")
-    records = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    text = gzip.decompress(path.read_bytes()).decode() if path.suffix == ".gz" else path.read_text()
+    records = [json.loads(line) for line in text.splitlines() if line.strip()]
     if not records:
         raise ValueError(f"{path} holds no records yet")
     # A resumed run may repeat iterations after its last checkpoint: the later record wins.

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gzip
 import json
 import os
 import signal
@@ -303,6 +304,9 @@ def test_training_curves_of_the_tiny_generalist(tiny_generalist, tmp_path):
     generalist, _ = tiny_generalist
     records = plot_training.read_metrics(generalist)
     assert [r["iteration"] for r in records] == sorted({r["iteration"] for r in records})
+    gzipped = tmp_path / "metrics.jsonl.gz"
+    gzipped.write_bytes(gzip.compress((generalist / "metrics.jsonl").read_bytes()))
+    assert plot_training.read_metrics(gzipped) == records
     out = plot_training.main(["--runs", str(generalist), str(generalist / "metrics.jsonl"),
                               "--labels", "a", "b", "--out", str(tmp_path / "curves.png")])
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 20000
