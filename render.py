@@ -96,21 +96,18 @@ def _add_target(scene, target, heading, rgba):
     if scene.ngeom + 2 > scene.maxgeom:
         return
     marker = np.array([target[0], target[1], 0.05])
-    sphere = _next_decor_geom(scene, mujoco.mjtGeom.mjGEOM_SPHERE, rgba)
-    sphere.size[:] = (0.08, 0.0, 0.0)
-    sphere.pos[:] = marker
+    _next_decor_geom(scene, mujoco.mjtGeom.mjGEOM_SPHERE, np.array([0.08, 0.0, 0.0]), marker, rgba)
     tip = marker + 0.5 * np.array([np.cos(heading), np.sin(heading), 0.0])
-    arrow = _next_decor_geom(scene, mujoco.mjtGeom.mjGEOM_ARROW, rgba)
+    arrow = _next_decor_geom(scene, mujoco.mjtGeom.mjGEOM_ARROW, np.zeros(3), marker, rgba)
     mujoco.mjv_connector(arrow, mujoco.mjtGeom.mjGEOM_ARROW, 0.03, marker, tip)
 
 
-def _next_decor_geom(scene, geom_type, rgba):
+def _next_decor_geom(scene, geom_type, size, pos, rgba):
     """The scene's next geom slot, every field set: a fresh scene's slots hold uninitialised
     memory (a stray material id there made `mjr_render` crash in `settexture`), and
     `mjv_connector` sets only type, size, pos and mat."""
     geom = scene.geoms[scene.ngeom]
-    mujoco.mjv_initGeom(geom, geom_type, np.zeros(3), np.zeros(3), np.eye(3).ravel(),
-                        np.asarray(rgba, np.float32))
+    mujoco.mjv_initGeom(geom, geom_type, size, pos, np.eye(3).ravel(), np.asarray(rgba, np.float32))
     geom.objtype, geom.objid = mujoco.mjtObj.mjOBJ_UNKNOWN, -1
     geom.category, geom.segid = mujoco.mjtCatBit.mjCAT_DECOR, -1
     scene.ngeom += 1

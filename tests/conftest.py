@@ -1,4 +1,5 @@
-"""Shared fixtures: models are compiled once per session to keep the CPU suite fast.
+"""Shared fixtures: models are compiled once per test process (per pytest-xdist worker) to keep
+the CPU suite fast.
 
 The suite sees two (fake) CPU devices, so every run of the run scripts here trains data-parallel
 (they use every visible device by default); the trainer alone uses one unless given a mesh.

@@ -274,6 +274,7 @@ def test_target_markers_set_every_field_of_their_scene_slots():
         assert geom.category == mujoco.mjtCatBit.mjCAT_DECOR
         np.testing.assert_allclose(geom.rgba, (0.1, 0.9, 0.2, 0.8), rtol=1e-6)
     np.testing.assert_allclose(sphere.pos, (1.0, 2.0, 0.05))
+    np.testing.assert_allclose(sphere.size, (0.08, 0.08, 0.08), rtol=1e-6)  # round, not flattened
     np.testing.assert_allclose(arrow.mat.reshape(3, 3)[:, 2], (0.0, 1.0, 0.0), atol=1e-6)  # along +y
     render._add_target(scene, np.zeros(2), 0.0, (1, 1, 1, 1))  # no room for two more: drawn no more
     assert scene.ngeom == 2
