@@ -218,6 +218,43 @@ def test_a_loaded_policy_samples_only_when_asked_and_the_gait_check_diagnostics(
         gait_check.main(["--ckpt", ckpt, "--set", "sim.no_such_key=1"])
 
 
+def test_an_exported_policy_acts_like_the_checkpoint_without_the_project(tiny_generalist, tmp_path):
+    import numpy as np
+
+    import evaluate
+    import export
+    from envs import anymal_d, navigation
+
+    ckpt = str(tiny_generalist[0] / "checkpoints")
+    out = tmp_path / "export"
+    spec = export.main(["--ckpt", ckpt, "--out", str(out)])
+    assert sorted(p.name for p in out.iterdir()) == sorted(export.FILES)
+    _, policy = evaluate.load_policy(ckpt)
+    size = spec["observation"]["size"]
+    obs = np.random.default_rng(3).normal(scale=2.0, size=(7, size)).astype(np.float32)
+    expected = np.asarray(policy(obs))
+    assert expected.shape == (7, anymal_d.NUM_JOINTS) and np.abs(expected).max() > 1e-3
+    np.testing.assert_allclose(export.numpy_policy(out)(obs), expected, rtol=1e-5, atol=1e-6)
+    for batch in (obs[:1], obs):  # any batch size
+        np.testing.assert_allclose(np.asarray(export.stablehlo_policy(out)(batch)),
+                                   expected[:len(batch)], rtol=1e-5, atol=1e-6)
+    # The spec is the env's interface: blocks back to back in the env's order, the robot's joints.
+    layout = spec["observation"]["layout"]
+    assert [(b["name"], b["size"]) for b in layout] == list(navigation.LAYOUT)
+    assert [b["offset"] for b in layout] == list(np.cumsum([0] + [b["size"] for b in layout])[:-1])
+    assert len(spec["observation"]["height_scan"]["points"]) == dict(navigation.LAYOUT)["height_scan"]
+    assert spec["action"]["joint_names"] == list(anymal_d.JOINT_NAMES)
+    assert spec["source"]["iteration"] == checkpoint.read_meta(ckpt)[0]
+    # An export is never overwritten, and a failed export leaves nothing behind.
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    with pytest.raises(FileExistsError, match="never overwritten"):
+        export.main(["--ckpt", ckpt, "--out", str(out)])
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    with pytest.raises(FileNotFoundError, match="no checkpoint directory"):
+        export.main(["--ckpt", str(tmp_path / "missing"), "--out", str(tmp_path / "other")])
+    assert not (tmp_path / "other").exists()
+
+
 def test_evaluate_and_render_a_tiny_generalist(tiny_generalist, tmp_path):
     import os
 
