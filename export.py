@@ -3,7 +3,7 @@ project, Brax or orbax.
 
     python export.py --ckpt checkpoints/generalist --out exports/generalist
 
-writes three files into `--out` (a new or empty directory; nothing is overwritten):
+writes three files into `--out` (created if missing; an earlier export there is never overwritten):
 
 * `policy.npz`: the weights as float32 arrays, `obs_mean` [O], `obs_std` [O], then per layer
   `layer{i}_kernel` [in, out] and `layer{i}_bias` [out] (the last layer outputs the action mean).
@@ -31,6 +31,8 @@ import pathlib
 import jax
 import jax.numpy as jnp
 import numpy as np
+
+from agents import checkpoint
 
 FORMAT = "risky-terrains-policy/1"
 FILES = ("policy.npz", "policy.json", "policy.stablehlo")
@@ -124,7 +126,7 @@ def export(ckpt_dir: str, out: pathlib.Path) -> dict:
         raise FileExistsError(f"{out} already holds {', '.join(clashes)}: give another --out "
                               "(an export is never overwritten)")
     config, trainer, training = evaluate.load_training(ckpt_dir)
-    step, meta = evaluate.checkpoint.read_meta(ckpt_dir)
+    step, meta = checkpoint.read_meta(ckpt_dir)
     spec = policy_spec(config, meta, step, ckpt_dir)
     layers = actor_layers(training.policy_params)
     if layers[-1][0].shape[1] != meta["action_size"]:
@@ -182,7 +184,7 @@ def main(argv=None) -> dict:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--ckpt", required=True, help="a run's checkpoint directory")
     parser.add_argument("--out", type=pathlib.Path, required=True,
-                        help="a new or empty directory for the exported files")
+                        help="the directory for the exported files (none of them may exist yet)")
     args = parser.parse_args(argv)
     spec = export(args.ckpt, args.out)
     print(f"exported iteration {spec['source']['iteration']} of {args.ckpt} to {args.out}: "
