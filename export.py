@@ -129,9 +129,6 @@ def export(ckpt_dir: str, out: pathlib.Path) -> dict:
     step, meta = checkpoint.read_meta(ckpt_dir)
     spec = policy_spec(config, meta, step, ckpt_dir)
     layers = actor_layers(training.policy_params)
-    if layers[-1][0].shape[1] != meta["action_size"]:
-        raise ValueError(f"the actor outputs {layers[-1][0].shape[1]} values, the checkpoint's "
-                         f"action size is {meta['action_size']}")
     weights = {"obs_mean": np.asarray(training.normalizer.mean, np.float32),
                "obs_std": np.asarray(training.normalizer.std, np.float32)}
     for i, (kernel, bias) in enumerate(layers):
