@@ -102,8 +102,20 @@ def flat_env():
     return envs.make("navigation", config)
 
 
-@pytest.fixture(scope="session")
-def flat_step(flat_env):
+def jit_committed(fn):
+    """`jax.jit(fn)` whose arguments are first committed to the default device.
+
+    A state built by eager ops (an unjitted reset, a test's `.at[].set` or `jnp.array` edit) mixes
+    committed and uncommitted arrays, and jit compiles anew for every mix it sees: with plain
+    `jax.jit`, test_navigation.py compiled the flat env's step 6 times and the stones batch's step
+    twice (26-70 s each on 2 cores)."""
     import jax
 
-    return jax.jit(flat_env.step)
+    jitted = jax.jit(fn)
+    device = jax.devices()[0]
+    return lambda *args: jitted(*jax.device_put(args, device))
+
+
+@pytest.fixture(scope="session")
+def flat_step(flat_env):
+    return jit_committed(flat_env.step)

@@ -11,18 +11,19 @@ import pytest
 import envs
 from envs import anymal_d, navigation, randomize
 from terrains import scan, tiles
+from tests.conftest import jit_committed
 
 
 @pytest.fixture(scope="module")
 def stones_batch(stones_env):
-    return jax.jit(jax.vmap(stones_env.reset)), jax.jit(jax.vmap(stones_env.step))
+    return jit_committed(jax.vmap(stones_env.reset)), jit_committed(jax.vmap(stones_env.step))
 
 
 @pytest.fixture(scope="module")
 def stones_reset_on_band(stones_env):
     """Jitted: run eagerly, op by op, the curriculum test's one reset made it take 271 s on 2 cores
     (82 s jitted)."""
-    return jax.jit(jax.vmap(stones_env.reset_on_band))
+    return jit_committed(jax.vmap(stones_env.reset_on_band))
 
 
 def test_reset_and_step_shapes_no_nan_and_auto_reset(stones_env, stones_batch):

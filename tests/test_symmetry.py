@@ -11,6 +11,7 @@ import pytest
 
 import envs
 from envs import anymal_d, navigation, symmetry
+from tests.conftest import jit_committed
 
 
 @pytest.mark.parametrize("kind", symmetry.KINDS)
@@ -88,7 +89,7 @@ def symmetric_flat_env(flat_env):
 @pytest.mark.parametrize("kind", ["lr", "fb"])
 def test_mirrored_start_and_actions_give_the_mirrored_trajectory(symmetric_flat_env, kind):
     env = symmetric_flat_env
-    step = jax.jit(env.step)
+    step = jit_committed(env.step)
     state = env.reset(jax.random.PRNGKey(7))
     rng = np.random.default_rng(1)
     data = state.pipeline_state
