@@ -106,9 +106,9 @@ def jit_committed(fn):
     """`jax.jit(fn)` whose arguments are first committed to the default device.
 
     A state built by eager ops (an unjitted reset, a test's `.at[].set` or `jnp.array` edit) mixes
-    committed and uncommitted arrays, and jit compiles anew for every mix it sees: with plain
-    `jax.jit`, test_navigation.py compiled the flat env's step 6 times and the stones batch's step
-    twice (26-70 s each on 2 cores)."""
+    committed and uncommitted arrays, and jit compiles anew for every mix it sees (the flat env's
+    step from an eager reset: a second compile of 31 s on 2 cores at its second call, 0.02 s with
+    this). An edit that changes a leaf's dtype or weak type still compiles anew."""
     import jax
 
     jitted = jax.jit(fn)
