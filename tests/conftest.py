@@ -103,17 +103,24 @@ def flat_env():
 
 
 def jit_committed(fn):
-    """`jax.jit(fn)` whose arguments are first committed to the default device.
+    """`jax.jit(fn)` whose arguments are first committed to the default device, each leaf with a
+    strong type.
 
-    A state built by eager ops (an unjitted reset, a test's `.at[].set` or `jnp.array` edit) mixes
-    committed and uncommitted arrays, and jit compiles anew for every mix it sees (the flat env's
-    step from an eager reset: a second compile of 31 s on 2 cores at its second call, 0.02 s with
-    this). An edit that changes a leaf's dtype or weak type still compiles anew."""
+    A state built by eager ops (an unjitted reset, a test's `.at[].set` or `jnp.full(..., 10.0)`
+    edit) mixes committed and uncommitted arrays, and its edits are weakly typed where the env's own
+    states never are; jit compiles anew for every such mix it sees (on 2 cores: the flat env's step
+    from an eager reset, 31 s again at its second call; the stones step after a weakly typed
+    baseline, 42 s). A leaf whose dtype an edit changes still compiles anew."""
     import jax
+    import jax.numpy as jnp
 
     jitted = jax.jit(fn)
     device = jax.devices()[0]
-    return lambda *args: jitted(*jax.device_put(args, device))
+
+    def strong(leaf):
+        return jnp.asarray(leaf, leaf.dtype) if getattr(leaf, "weak_type", False) else leaf
+
+    return lambda *args: jitted(*jax.device_put(jax.tree.map(strong, args), device))
 
 
 @pytest.fixture(scope="session")
