@@ -35,7 +35,11 @@ def record_episode(policy, train_config, terrain: str, level: int, distance: flo
     config = evaluate.eval_env_config(train_config, terrain, [level], distance, num_terrains=1)
     env = envs.make(train_config.env_name, config)
     step = jax.jit(env.step)
-    state = jax.jit(env.reset_on_band)(jax.random.PRNGKey(seed), 0)
+    # Committed to the device that the policy's actions come from: jit compiles the step anew
+    # for each mix of committed and uncommitted arguments, and the reset's output is uncommitted
+    # (a second compile of the step, 28 s of a 128 s render on 2 CPU cores).
+    state = jax.device_put(jax.jit(env.reset_on_band)(jax.random.PRNGKey(seed), 0),
+                           jax.devices()[0])
     target = np.asarray(state.info["target_pos"])
     heading = float(state.info["target_heading"])
     frames = [np.asarray(state.pipeline_state.qpos)]
