@@ -20,7 +20,9 @@ from that point to the centre (a wall's contact pushes horizontally, as a wall d
 the surface penetrates by the radius less that distance; a centre under the surface (inside a wall
 or a stone) gets one contact at the nearest surface point, at a depth of the radius, the most a
 centre outside could have (a deeper one only launches the sphere). As in MJX, the contacts kept are
-those within 1 mm of the deepest, up to four, spread over the contact patch.
+those within 1 mm of the deepest, spread over the contact patch: up to four in MJX, up to
+`sim.sphere_contacts` here (2 by default: every slot is solver rows whether it touches or not, and
+two hold the robot as four do, `results/sphere_contacts_cpu.md`).
 
 `use("surface")` puts it in MJX's collider table, so it holds for every MJX model in the process
 (`use("mjx")` MJX's own, `use("bounded_mjx")` MJX's with each depth bounded by the radius, this
@@ -114,10 +116,11 @@ def _unique_points(idx: jax.Array, pos: jax.Array) -> jax.Array:
     return ~jnp.any(same & earlier, axis=1)
 
 
-@collision_convex.collider(ncon=4)
-def sphere_heightfield(h, s, subgrid_size):
-    """Collider of MJX's signature for one (heightfield, sphere) pair: dist [4] (1 where no
-    contact), pos [4, 3], frame [4, 3, 3] (row 0: the normal, from the terrain to the sphere)."""
+def _sphere_heightfield(h, s, subgrid_size, ncon):
+    """Collider of MJX's signature for one (heightfield, sphere) pair: dist [ncon] (1 where no
+    contact), pos [ncon, 3], frame [ncon, 3, 3] (row 0: the normal, from the terrain to the sphere).
+    With ncon 4 the contacts are MJX's manifold of the touching points; with 2 its first two
+    (a touching point and the one farthest from it); with 1 the deepest point."""
     centre = h.mat.T @ (s.pos - h.pos)
     radius = s.size[0]
     triangles = _triangles(h, centre, radius, subgrid_size)
@@ -135,12 +138,18 @@ def sphere_heightfield(h, s, subgrid_size):
     pos = closest + normal * (dist / 2)[:, None]  # midway between the surface and the sphere
 
     touching = dist < jnp.minimum(0.0, dist.min() + _MANIFOLD_TOLERANCE)
-    idx = collision_convex._manifold_points(pos, touching, jnp.mean(normal, axis=0))
+    if ncon == 1:
+        idx = jnp.argmin(dist)[None]
+    else:
+        idx = collision_convex._manifold_points(pos, touching, jnp.mean(normal, axis=0))[:ncon]
     dist, pos, normal = dist[idx], pos[idx], normal[idx]
     dist = jnp.where(_unique_points(idx, pos), dist, 1.0)
     pos = jax.vmap(lambda p: h.mat @ p + h.pos)(pos)
     normal = jax.vmap(lambda n: h.mat @ n)(normal)
-    return dist, pos, jax.vmap(math.make_frame)(normal)
+    frame = jax.vmap(math.make_frame)(normal)
+    if ncon == 1:  # MJX's collider wrapper takes a single contact unbatched
+        return dist[0], pos[0], frame[0]
+    return dist, pos, frame
 
 
 def _depth_bounded(collider):
@@ -160,17 +169,31 @@ def _depth_bounded(collider):
     return collide
 
 
+def _surface_collider(ncon: int):
+    collide = lambda h, s, subgrid_size: _sphere_heightfield(h, s, subgrid_size, ncon)
+    return collision_convex.collider(ncon=ncon)(collide)
+
+
+# Contacts per (heightfield, sphere) pair that the surface collider can keep: every slot is a
+# constraint row of the solver whether it touches or not (3 rows each on the elliptic cone).
+SURFACE_CONTACTS = (1, 2, 4)
+_SURFACE = {n: _surface_collider(n) for n in SURFACE_CONTACTS}
+sphere_heightfield = _SURFACE[4]
+
 _MJX_OWN = collision_driver._COLLISION_FUNC[_KEY]
 _MJX_OWN = getattr(_MJX_OWN, "mjx_own", _MJX_OWN)  # a reimported module finds ours in the table
 COLLIDERS = {"surface": sphere_heightfield, "bounded_mjx": _depth_bounded(_MJX_OWN), "mjx": _MJX_OWN}
-for _collider in COLLIDERS.values():
+for _collider in (*COLLIDERS.values(), *_SURFACE.values()):
     _collider.mjx_own = _MJX_OWN
 
 
-def use(name: str) -> None:
+def use(name: str, contacts: int = 4) -> None:
     """Puts collider `name` of `COLLIDERS` in MJX's table for (heightfield, sphere) pairs: it holds
-    for every function traced after, in every MJX model of the process."""
+    for every function traced after, in every MJX model of the process. The surface collider keeps
+    up to `contacts` (`SURFACE_CONTACTS`) per pair; MJX's colliders keep their four."""
     if name not in COLLIDERS:
         raise ValueError(f"sphere-heightfield collider must be one of {sorted(COLLIDERS)}, "
                          f"not {name!r}")
-    collision_driver._COLLISION_FUNC[_KEY] = COLLIDERS[name]
+    if contacts not in SURFACE_CONTACTS:
+        raise ValueError(f"sim.sphere_contacts must be one of {SURFACE_CONTACTS}, not {contacts!r}")
+    collision_driver._COLLISION_FUNC[_KEY] = _SURFACE[contacts] if name == "surface" else COLLIDERS[name]

@@ -16,7 +16,7 @@ HFIELD_BASE = 0.3  # m of solid below the heightfield's lowest point (no tunnell
 def build_model(grid: TerrainGrid, *, timestep: float = 0.005, iterations: int = 4,
                 ls_iterations: int = 8, impratio: float = 10.0, cone: str = "elliptic",
                 friction: float = 1.0, knee_collision: bool = True,
-                sphere_heightfield: str = "surface") -> mujoco.MjModel:
+                sphere_heightfield: str = "surface", sphere_contacts: int = 2) -> mujoco.MjModel:
     """Compiles the robot on `grid`.
 
     Args:
@@ -44,8 +44,12 @@ def build_model(grid: TerrainGrid, *, timestep: float = 0.005, iterations: int =
         by the radius, the collider of the checkpoints trained before 2026-12-16) or "mjx" (MJX's
         own, which finds knee spheres 30 cm above a stone's edge a metre deep in it). MJX holds one
         collider table per process: the last model built sets it for every function traced after.
+      sphere_contacts: contacts the surface collider keeps per (terrain, sphere) pair, 4, 2 or 1
+        (`hfield_contacts.SURFACE_CONTACTS`; MJX's colliders keep their 4); each is three solver rows
+        on the elliptic cone whether it touches or not.
     """
-    hfield_contacts.use(sphere_heightfield)  # before any step traces: the table is read then
+    # Before any step traces: the table is read then.
+    hfield_contacts.use(sphere_heightfield, sphere_contacts)
     spec = mujoco.MjSpec.from_file(str(anymal_d.XML_PATH))
     spec.option.timestep = timestep
     spec.option.iterations = iterations

@@ -52,8 +52,12 @@ def default_config() -> config_dict.ConfigDict:
     return config_dict.ConfigDict(dict(
         terrain=dict(name="stones_everywhere", levels=tuple(range(tiles.NUM_LEVELS)),
                      num_variants=8, tile_size=tiles.TILE_SIZE, resolution=tiles.RESOLUTION, seed=0),
+        # Two contacts per (terrain, sphere) pair, not MJX's four: 1.8x the bare physics rate on the
+        # CPU, the same standing, blow-ups and gait within the friction randomization's range
+        # (results/sphere_contacts_cpu.md).
         sim=dict(timestep=0.005, decimation=4, iterations=4, ls_iterations=8, impratio=10.0,
-                 cone="elliptic", friction=1.0, knee_collision=True, sphere_heightfield="surface"),
+                 cone="elliptic", friction=1.0, knee_collision=True, sphere_heightfield="surface",
+                 sphere_contacts=2),
         control=dict(kp=80.0, kd=2.0, action_scale=0.5, action_clip=10.0),
         task=dict(episode_length=(5.0, 7.0), target_distance=(1.5, 4.9), direction="any",
                   spawn_yaw_range=math.pi, heading_range=math.pi, spawn_jitter=0.2,
@@ -123,7 +127,8 @@ class NavigationEnv(Env):
                                     ls_iterations=sim.ls_iterations, impratio=sim.impratio,
                                     cone=sim.cone, friction=sim.friction,
                                     knee_collision=sim.knee_collision,
-                                    sphere_heightfield=sim.sphere_heightfield)
+                                    sphere_heightfield=sim.sphere_heightfield,
+                                    sphere_contacts=sim.sphere_contacts)
         self.mjx_model = mjx.put_model(self.mj_model)
         self.dt = sim.timestep * sim.decimation
         self.hmap = scan.HeightMap.from_grid(self.grid)

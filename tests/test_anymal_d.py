@@ -166,13 +166,13 @@ def _sphere_by_a_stone(centre, radius):
     return mjx.put_model(model), data
 
 
-def _touching(centre, radius, collider="surface"):
+def _touching(centre, radius, collider="surface", contacts=4):
     """dist [k], pos [k, 3], normal [k, 3] of the sphere's contacts by `collider`
-    (`hfield_contacts.COLLIDERS`)."""
+    (`hfield_contacts.COLLIDERS`) keeping up to `contacts` per pair."""
     from envs import hfield_contacts
 
     model, data = _sphere_by_a_stone(centre, radius)
-    hfield_contacts.use(collider)
+    hfield_contacts.use(collider, contacts)
     try:  # a fresh function per call: the collider table is read when a function is traced
         contact = jax.jit(lambda m, d: mjx.forward(m, d))(model, data)._impl.contact
     finally:
@@ -212,9 +212,26 @@ def test_sphere_heightfield_contacts_follow_the_surface():
     assert len(theirs[0]) - 1 <= len(ours[0]) <= len(theirs[0])
     deepest = ours[2][np.argmin(ours[0])]
     np.testing.assert_allclose(deepest, [0.0, 0.0, 1.0], atol=1e-3)
+    from envs import hfield_contacts
     with pytest.raises(ValueError, match="sphere-heightfield collider"):
-        from envs import hfield_contacts
         hfield_contacts.use("prisms")
+    with pytest.raises(ValueError, match="sphere_contacts must be one of"):
+        hfield_contacts.use("surface", 3)
+
+
+@pytest.mark.parametrize("contacts", [2, 1])
+def test_fewer_sphere_contacts_keep_the_deepest(contacts):
+    """With fewer contact slots per sphere (`sim.sphere_contacts`) the deepest contact stays, and
+    what is kept is among the four-slot contacts: by the wall, buried, on the top, on its edge."""
+    foot = anymal_d.FOOT_RADIUS
+    for centre in ([0.006, 0.003, -0.2], [0.1, 0.003, -0.01], [0.1, 0.003, foot - 0.002],
+                   [0.021, 0.003, foot - 0.003], [0.012, 0.003, 0.01]):
+        full, fewer = _touching(np.array(centre), foot), _touching(np.array(centre), foot,
+                                                                   contacts=contacts)
+        assert 1 <= len(fewer[0]) <= min(contacts, len(full[0])), centre
+        np.testing.assert_allclose(fewer[0].min(), full[0].min(), atol=1e-6)
+        gaps = np.linalg.norm(fewer[1][:, None] - full[1][None], axis=-1).min(axis=1)
+        assert np.all(gaps < 1e-6), centre
 
 
 def test_closest_point_on_triangle_against_sampling():
