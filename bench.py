@@ -63,6 +63,8 @@ def bench_env(env, num_envs: int, steps: int, seed: int = 0, physics_only: bool 
     target = jnp.asarray(anymal_d.DEFAULT_JOINT_POS)
 
     def physics_step(data):
+        env.use_collider()
+
         def substep(data, _):
             torque = c.control.kp * (target - data.qpos[7:]) - c.control.kd * data.qvel[6:]
             torque = jnp.clip(torque, -anymal_d.EFFORT_LIMIT, anymal_d.EFFORT_LIMIT)

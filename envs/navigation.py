@@ -35,7 +35,7 @@ from ml_collections import config_dict
 from mujoco import mjx
 from mujoco.mjx._src import support as mjx_support
 
-from envs import anymal_d, curriculum, randomize, rewards, symmetry
+from envs import anymal_d, curriculum, hfield_contacts, randomize, rewards, symmetry
 from envs.model import TERRAIN_GEOM, build_model
 from terrains import grid as terrain_grid
 from terrains import scan, tiles
@@ -365,8 +365,15 @@ class NavigationEnv(Env):
                 "fell": fell.astype(jnp.float32), "distance_ratio": distance_ratio,
                 "episode_time": info["step"] * self.dt}
 
+    def use_collider(self) -> None:
+        """Puts this env's sphere-heightfield collider in MJX's table, which is process-wide and
+        read when a step is traced: called by every function here that steps or collides this
+        model, so that an env built later with another collider cannot change this env's steps."""
+        hfield_contacts.use(self.config.sim.sphere_heightfield, self.config.sim.sphere_contacts)
+
     def _physics(self, model, data, action, physics: randomize.PhysicsParams):
         """`decimation` physics steps under the PD law: (data, applied torque of the last one)."""
+        self.use_collider()
         c = self.config.control
         target = self._default_pose + c.action_scale * action
 
@@ -381,6 +388,7 @@ class NavigationEnv(Env):
 
     def _foot_contact_matrix(self) -> np.ndarray:
         """[contacts of dim 3, 4] one-hot: which foot each contact slot belongs to."""
+        self.use_collider()
         data = jax.jit(mjx.forward)(self.mjx_model, self._template)
         _, slots = mjx_support.contact_force_dim(self.mjx_model, data, 3)
         geoms = np.asarray(data._impl.contact.geom)[slots]

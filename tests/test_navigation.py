@@ -52,6 +52,21 @@ def test_reset_and_step_shapes_no_nan_and_auto_reset(stones_env, stones_batch):
     assert hist.shape == (4, 2) and np.all(hist.sum(axis=1) == 1)
 
 
+def test_an_env_steps_with_its_own_collider_after_another_is_set(stones_env):
+    """MJX's sphere-heightfield collider table is process-wide: an env built (or a test run)
+    later with another collider or contact count must not change how this env's step traces."""
+    from envs import hfield_contacts
+
+    state = jax.eval_shape(stones_env.reset, jax.random.PRNGKey(0))
+    slots = state.pipeline_state._impl.contact.dist.shape
+    try:
+        hfield_contacts.use("surface", 4 if stones_env.config.sim.sphere_contacts != 4 else 2)
+        stepped = jax.eval_shape(stones_env.step, state, jnp.zeros(stones_env.action_size))
+    finally:
+        stones_env.use_collider()
+    assert stepped.pipeline_state._impl.contact.dist.shape == slots
+
+
 def test_curriculum_state_moves_with_the_rule(stones_batch, stones_reset_on_band):
     """Zero actions never reach the target. With a random-action baseline no robot can match (ratio
     10) a robot on band 1 stays there; with a baseline every robot matches (0) it is demoted."""
