@@ -196,4 +196,5 @@ def use(name: str, contacts: int = 4) -> None:
                          f"not {name!r}")
     if contacts not in SURFACE_CONTACTS:
         raise ValueError(f"sim.sphere_contacts must be one of {SURFACE_CONTACTS}, not {contacts!r}")
-    collision_driver._COLLISION_FUNC[_KEY] = _SURFACE[contacts] if name == "surface" else COLLIDERS[name]
+    collider = _SURFACE[contacts] if name == "surface" else COLLIDERS[name]
+    collision_driver._COLLISION_FUNC[_KEY] = collider

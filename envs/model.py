@@ -43,10 +43,11 @@ def build_model(grid: TerrainGrid, *, timestep: float = 0.005, iterations: int =
         heightfield's surface triangles), "bounded_mjx" (MJX's prism test with each depth bounded
         by the radius, the collider of the checkpoints trained before 2026-12-16) or "mjx" (MJX's
         own, which finds knee spheres 30 cm above a stone's edge a metre deep in it). MJX holds one
-        collider table per process: the last model built sets it for every function traced after.
+        collider table per process, read when a step is traced: the last model built sets it, and
+        `NavigationEnv.use_collider` puts an env's own back before each of its traces.
       sphere_contacts: contacts the surface collider keeps per (terrain, sphere) pair, 4, 2 or 1
-        (`hfield_contacts.SURFACE_CONTACTS`; MJX's colliders keep their 4); each is three solver rows
-        on the elliptic cone whether it touches or not.
+        (`hfield_contacts.SURFACE_CONTACTS`; MJX's colliders keep their 4); each is three
+        solver rows on the elliptic cone whether it touches or not.
     """
     # Before any step traces: the table is read then.
     hfield_contacts.use(sphere_heightfield, sphere_contacts)

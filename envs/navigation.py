@@ -52,8 +52,8 @@ def default_config() -> config_dict.ConfigDict:
     return config_dict.ConfigDict(dict(
         terrain=dict(name="stones_everywhere", levels=tuple(range(tiles.NUM_LEVELS)),
                      num_variants=8, tile_size=tiles.TILE_SIZE, resolution=tiles.RESOLUTION, seed=0),
-        # Two contacts per (terrain, sphere) pair, not MJX's four: 1.8x the bare physics rate on the
-        # CPU, the same standing, blow-ups and gait within the friction randomization's range
+        # Two contacts per (terrain, sphere) pair, not MJX's four: 1.8-2.1x the bare physics rate on
+        # the CPU, the same standing, blow-ups and gait within the friction randomization's range
         # (results/sphere_contacts_cpu.md).
         sim=dict(timestep=0.005, decimation=4, iterations=4, ls_iterations=8, impratio=10.0,
                  cone="elliptic", friction=1.0, knee_collision=True, sphere_heightfield="surface",

@@ -222,7 +222,8 @@ def test_sphere_heightfield_contacts_follow_the_surface():
 @pytest.mark.parametrize("contacts", [2, 1])
 def test_fewer_sphere_contacts_keep_the_deepest(contacts):
     """With fewer contact slots per sphere (`sim.sphere_contacts`) the deepest contact stays, and
-    what is kept is among the four-slot contacts: by the wall, buried, on the top, on its edge."""
+    what is kept is among the four-slot contacts: by the wall, buried, on the top, on and beside
+    its edge."""
     foot = anymal_d.FOOT_RADIUS
     for centre in ([0.006, 0.003, -0.2], [0.1, 0.003, -0.01], [0.1, 0.003, foot - 0.002],
                    [0.021, 0.003, foot - 0.003], [0.012, 0.003, 0.01]):
