@@ -137,10 +137,10 @@ def _sphere_heightfield(h, s, subgrid_size, ncon):
     dist = jnp.where(buried, jnp.where(nearest, -radius, 1.0), distance - radius)
     pos = closest + normal * (dist / 2)[:, None]  # midway between the surface and the sphere
 
-    touching = dist < jnp.minimum(0.0, dist.min() + _MANIFOLD_TOLERANCE)
     if ncon == 1:
         idx = jnp.argmin(dist)[None]
     else:
+        touching = dist < jnp.minimum(0.0, dist.min() + _MANIFOLD_TOLERANCE)
         idx = collision_convex._manifold_points(pos, touching, jnp.mean(normal, axis=0))[:ncon]
     dist, pos, normal = dist[idx], pos[idx], normal[idx]
     dist = jnp.where(_unique_points(idx, pos), dist, 1.0)
