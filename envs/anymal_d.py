@@ -21,6 +21,7 @@ NUM_JOINTS = len(JOINT_NAMES)
 FOOT_GEOMS = tuple(f"{leg}_FOOT" for leg in LEGS)
 FOOT_SITES = tuple(f"{leg}_FOOT_site" for leg in LEGS)
 KNEE_GEOMS = tuple(f"{leg}_KNEE" for leg in LEGS)
+SHANK_GEOMS = tuple(f"{leg}_SHANK" for leg in LEGS)  # capsules on the shank tubes
 FOOT_RADIUS = 0.031455  # m, from the URDF
 
 # Probe sites (size = radius) tested against the terrain height: see the comment in the MJCF.

@@ -33,11 +33,19 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from mujoco.mjx._src import collision_convex, collision_driver, math
 from mujoco.mjx._src.types import GeomType
 
 _KEY = (GeomType.HFIELD, GeomType.SPHERE)
+_CAPSULE_KEY = (GeomType.HFIELD, GeomType.CAPSULE)
 _MANIFOLD_TOLERANCE = 1e-3  # m: contacts this much shallower than the deepest are dropped (MJX's)
+# A capsule is collided as this many spheres of its radius spread evenly along its segment.
+# Spheres `spacing` apart leave the capsule's surface short by r - sqrt(r^2 - (spacing / 2)^2)
+# midway between them; `check_capsule` holds the spacing to 1.5 r (at most 0.34 r, 6 mm for the
+# shanks' 1.75 cm).
+CAPSULE_SAMPLES = 12
+CAPSULE_MAX_RADIUS = 0.02  # m: the sampled spheres' sub-grid is sized for this radius
 
 
 def closest_point_on_triangle(p: jax.Array, a: jax.Array, b: jax.Array, c: jax.Array) -> jax.Array:
@@ -152,6 +160,34 @@ def _sphere_heightfield(h, s, subgrid_size, ncon):
     return dist, pos, frame
 
 
+def _capsule_heightfield(h, s, subgrid_size):
+    """Collider of MJX's signature for one (heightfield, capsule) pair, one contact: the deepest of
+    `CAPSULE_SAMPLES` spheres of the capsule's radius centred along its segment (local z), each
+    collided with the surface triangles of its own sub-grid as `_sphere_heightfield` does.
+
+    MJX's `subgrid_size` is sized for the capsule's bounding sphere (16 x 16 cells for a 26 cm
+    shank at 2 cm); the spheres' sub-grids cover a tenth of those triangles."""
+    del subgrid_size
+    dx, dy = 2 * h.size[0] / (h.ncol - 1), 2 * h.size[1] / (h.nrow - 1)
+    sample_grid = (min(int(np.ceil(2 * CAPSULE_MAX_RADIUS / dx)) + 1, h.ncol),
+                   min(int(np.ceil(2 * CAPSULE_MAX_RADIUS / dy)) + 1, h.nrow))
+    offsets = jnp.linspace(-1.0, 1.0, CAPSULE_SAMPLES) * s.size[1]
+    sample = lambda t: _sphere_heightfield(h, s.replace(pos=s.pos + s.mat[:, 2] * t), sample_grid, 1)
+    dist, pos, frame = jax.vmap(sample)(offsets)
+    deepest = jnp.argmin(dist)
+    return dist[deepest], pos[deepest], frame[deepest]
+
+
+def check_capsule(name: str, radius: float, half_length: float) -> None:
+    """Raises if the capsule collider cannot hold a capsule of this size (see `CAPSULE_SAMPLES`)."""
+    spacing = 2 * half_length / (CAPSULE_SAMPLES - 1)
+    if radius > CAPSULE_MAX_RADIUS or spacing > 1.5 * radius:
+        raise ValueError(f"capsule {name!r} (radius {radius:.4f} m, length {2 * half_length:.3f} m)"
+                         f" is beyond the heightfield capsule collider: radius at most "
+                         f"{CAPSULE_MAX_RADIUS} m and length at most "
+                         f"{1.5 * radius * (CAPSULE_SAMPLES - 1):.3f} m for that radius")
+
+
 def _depth_bounded(collider):
     """MJX's collider with each depth bounded by the sphere's radius and the contact point moved
     onto the sphere along the same normal (the collider of commits before 2026-12-16; it leaves
@@ -185,12 +221,18 @@ _MJX_OWN = getattr(_MJX_OWN, "mjx_own", _MJX_OWN)  # a reimported module finds o
 COLLIDERS = {"surface": sphere_heightfield, "bounded_mjx": _depth_bounded(_MJX_OWN), "mjx": _MJX_OWN}
 for _collider in (*COLLIDERS.values(), *_SURFACE.values()):
     _collider.mjx_own = _MJX_OWN
+_MJX_OWN_CAPSULE = collision_driver._COLLISION_FUNC[_CAPSULE_KEY]
+_MJX_OWN_CAPSULE = getattr(_MJX_OWN_CAPSULE, "mjx_own", _MJX_OWN_CAPSULE)
+capsule_heightfield = collision_convex.collider(ncon=1)(_capsule_heightfield)
+capsule_heightfield.mjx_own = _MJX_OWN_CAPSULE
 
 
 def use(name: str, contacts: int = 4) -> None:
-    """Puts collider `name` of `COLLIDERS` in MJX's table for (heightfield, sphere) pairs: it holds
+    """Puts collider `name` of `COLLIDERS` in MJX's table for (heightfield, sphere) pairs, and for
+    (heightfield, capsule) pairs the surface capsule collider ("surface") or MJX's own: it holds
     for every function traced after, in every MJX model of the process. The surface collider keeps
-    up to `contacts` (`SURFACE_CONTACTS`) per pair; MJX's colliders keep their four."""
+    up to `contacts` (`SURFACE_CONTACTS`) per sphere and one per capsule; MJX's colliders keep
+    their four."""
     if name not in COLLIDERS:
         raise ValueError(f"sphere-heightfield collider must be one of {sorted(COLLIDERS)}, "
                          f"not {name!r}")
@@ -198,3 +240,5 @@ def use(name: str, contacts: int = 4) -> None:
         raise ValueError(f"sim.sphere_contacts must be one of {SURFACE_CONTACTS}, not {contacts!r}")
     collider = _SURFACE[contacts] if name == "surface" else COLLIDERS[name]
     collision_driver._COLLISION_FUNC[_KEY] = collider
+    collision_driver._COLLISION_FUNC[_CAPSULE_KEY] = (
+        capsule_heightfield if name == "surface" else _MJX_OWN_CAPSULE)

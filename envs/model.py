@@ -15,7 +15,7 @@ HFIELD_BASE = 0.3  # m of solid below the heightfield's lowest point (no tunnell
 
 def build_model(grid: TerrainGrid, *, timestep: float = 0.005, iterations: int = 4,
                 ls_iterations: int = 8, impratio: float = 10.0, cone: str = "elliptic",
-                friction: float = 1.0, knee_collision: bool = True,
+                friction: float = 1.0, knee_collision: bool = True, shank_collision: bool = False,
                 sphere_heightfield: str = "surface", sphere_contacts: int = 2) -> mujoco.MjModel:
     """Compiles the robot on `grid`.
 
@@ -39,6 +39,10 @@ def build_model(grid: TerrainGrid, *, timestep: float = 0.005, iterations: int =
         by default since an H200 A/B from checkpoint 1665 trained as well with them (falls 0.7 %
         against 0.9 %) at 0.72 x the bare physics rate (`results/ab_knees_surface_h200.md`);
         checkpoints up to 1665 were trained without them.
+      shank_collision: let the shank capsules (the URDF's shank cylinder, radius 1.75 cm, on its
+        axis from 3 cm below the knee drive to the foot sphere) collide with the terrain, as the URDF's shank
+        cylinder does in Isaac Gym: without them a foot that drops into a gap takes its shank
+        through the stone's edge until the knee sphere lands on the stone, 25-30 cm down.
       sphere_heightfield: "surface" (`envs/hfield_contacts.py`: feet and knees against the
         heightfield's surface triangles), "bounded_mjx" (MJX's prism test with each depth bounded
         by the radius, the collider of the checkpoints trained before 2026-12-16) or "mjx" (MJX's
@@ -65,7 +69,7 @@ def build_model(grid: TerrainGrid, *, timestep: float = 0.005, iterations: int =
     if grid.terrain == "flat":
         half = grid.tile_size / 2
         spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_PLANE, size=[half, half, 0.1], **contact)
-        return _finish(spec.compile(), knee_collision)
+        return _finish(spec.compile(), knee_collision, shank_collision)
     heights = np.asarray(grid.heights, dtype=np.float64)
     nrow, ncol = heights.shape
     lowest = min(float(heights.min()), -tiles.PIT_DEPTH)
@@ -79,11 +83,15 @@ def build_model(grid: TerrainGrid, *, timestep: float = 0.005, iterations: int =
                             pos=[0.0, 0.0, lowest], **contact)
     model = spec.compile()
     model.hfield_data[:] = data
-    return _finish(model, knee_collision)
+    return _finish(model, knee_collision, shank_collision)
 
 
-def _finish(model: mujoco.MjModel, knee_collision: bool) -> mujoco.MjModel:
-    if not knee_collision:
-        for name in anymal_d.KNEE_GEOMS:
-            model.geom(name).contype = 0
+def _finish(model: mujoco.MjModel, knee_collision: bool, shank_collision: bool) -> mujoco.MjModel:
+    off = (() if knee_collision else anymal_d.KNEE_GEOMS) + (
+        () if shank_collision else anymal_d.SHANK_GEOMS)
+    for name in off:
+        model.geom(name).contype = 0
+    for name in anymal_d.SHANK_GEOMS if shank_collision else ():
+        radius, half_length = model.geom(name).size[:2]
+        hfield_contacts.check_capsule(name, float(radius), float(half_length))
     return model

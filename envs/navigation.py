@@ -56,8 +56,8 @@ def default_config() -> config_dict.ConfigDict:
         # the CPU, the same standing, blow-ups and gait within the friction randomization's range
         # (results/sphere_contacts_cpu.md).
         sim=dict(timestep=0.005, decimation=4, iterations=4, ls_iterations=8, impratio=10.0,
-                 cone="elliptic", friction=1.0, knee_collision=True, sphere_heightfield="surface",
-                 sphere_contacts=2),
+                 cone="elliptic", friction=1.0, knee_collision=True, shank_collision=False,
+                 sphere_heightfield="surface", sphere_contacts=2),
         control=dict(kp=80.0, kd=2.0, action_scale=0.5, action_clip=10.0),
         task=dict(episode_length=(5.0, 7.0), target_distance=(1.5, 4.9), direction="any",
                   spawn_yaw_range=math.pi, heading_range=math.pi, spawn_jitter=0.2,
@@ -127,6 +127,7 @@ class NavigationEnv(Env):
                                     ls_iterations=sim.ls_iterations, impratio=sim.impratio,
                                     cone=sim.cone, friction=sim.friction,
                                     knee_collision=sim.knee_collision,
+                                    shank_collision=sim.shank_collision,
                                     sphere_heightfield=sim.sphere_heightfield,
                                     sphere_contacts=sim.sphere_contacts)
         self.mjx_model = mjx.put_model(self.mj_model)
@@ -152,7 +153,8 @@ class NavigationEnv(Env):
         self._foot_sites = np.array([m.site(n).id for n in anymal_d.FOOT_SITES])
         self._foot_bodies = np.asarray(m.site_bodyid[self._foot_sites])  # the shanks
         self._friction_geoms = np.array(
-            [m.geom(n).id for n in anymal_d.FOOT_GEOMS + anymal_d.KNEE_GEOMS + (TERRAIN_GEOM,)])
+            [m.geom(n).id for n in anymal_d.FOOT_GEOMS + anymal_d.KNEE_GEOMS
+             + anymal_d.SHANK_GEOMS + (TERRAIN_GEOM,)])
         probes = anymal_d.BASE_PROBES + anymal_d.THIGH_PROBES + anymal_d.SHANK_PROBES
         self._probe_sites = np.array([m.site(n).id for n in probes])
         self._probe_radii = jnp.asarray(m.site_size[self._probe_sites, 0])

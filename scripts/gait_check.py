@@ -31,7 +31,8 @@ from the policy at s, the share of mirrored pairs (M s, M a) whose ratio pi(M a 
 lies outside PPO's clip range: the augmented samples reuse the originals' behaviour
 log-probabilities, so this is their clip fraction before any update.
 
-`--contacts` reports the terrain contacts of the feet and the knee spheres: the share of robot-steps
+`--contacts` reports the terrain contacts of the feet and the knee spheres (and of the shank capsules
+where `sim.shank_collision` is on, without the last figure): the share of robot-steps
 with one, their depths, and the share of them that no terrain point can make: the sphere's lowest
 point above the highest terrain under its disk (heights sampled every 1 cm). MJX's own collider
 (`--set sim.sphere_heightfield=mjx`) makes such contacts by the edges of stones.
@@ -161,14 +162,26 @@ def sphere_ids(model) -> dict:
             for name, geoms in (("feet", anymal_d.FOOT_GEOMS), ("knees", anymal_d.KNEE_GEOMS))}
 
 
+def _touching_report(mine, alive, dist) -> dict:
+    depths = -dist[mine]
+    return {"robot_steps_touching": float(mine.any(-1).sum() / max(alive.sum(), 1)),
+            "contacts": int(mine.sum()),
+            "depth_m_p1_p50_p99": ([float(q) for q in np.percentile(depths, [1, 50, 99])]
+                                   if depths.size else [])}
+
+
 def contact_report(env, rows) -> dict:
     """Per sphere class (feet, knees): share of alive robot-steps touching the terrain, the depths
-    (percentiles 1, 50, 99) and the share of contacts `unreachable` says no terrain can make."""
+    (percentiles 1, 50, 99) and the share of contacts `unreachable` says no terrain can make; the
+    same but the last for the shank capsules where they collide (`sim.shank_collision`)."""
     model, report = env.mj_model, {}
     alive = np.asarray(rows["acting"])
     dist = np.asarray(rows["contact_dist"])  # [T, B, C]
-    contact_geom = np.asarray(rows["contact_geom"])  # [T, B, C]: the contact's sphere
+    contact_geom = np.asarray(rows["contact_geom"])  # [T, B, C]: the contact's robot geom
     touching = (dist < 0) & alive[..., None]
+    shanks = np.array([model.geom(g).id for g in anymal_d.SHANK_GEOMS])
+    if np.all(model.geom_contype[shanks]):
+        report["shanks"] = _touching_report(touching & np.isin(contact_geom, shanks), alive, dist)
     for name, ids in sphere_ids(model).items():
         mine = touching & np.isin(contact_geom, ids)
         leg = np.zeros(model.ngeom, int)
@@ -177,13 +190,8 @@ def contact_report(env, rows) -> dict:
                                      leg[contact_geom][..., None], axis=2)
         radius = float(model.geom_size[ids[0], 0])
         none = np.asarray(unreachable(env.hmap, jnp.asarray(centres), radius))
-        depths = -dist[mine]
-        report[name] = {
-            "robot_steps_touching": float(mine.any(-1).sum() / max(alive.sum(), 1)),
-            "contacts": int(mine.sum()),
-            "depth_m_p1_p50_p99": ([float(q) for q in np.percentile(depths, [1, 50, 99])]
-                                   if depths.size else []),
-            "unreachable": float(none[mine].mean()) if mine.any() else 0.0}
+        report[name] = {**_touching_report(mine, alive, dist),
+                        "unreachable": float(none[mine].mean()) if mine.any() else 0.0}
     return report
 
 

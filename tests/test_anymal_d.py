@@ -103,6 +103,29 @@ def test_feet_at_default_pose_match_urdf():
         assert depth == pytest.approx(anymal_d.DEFAULT_FOOT_DEPTH, abs=5e-4)
 
 
+def test_shank_capsules_lie_on_the_urdf_shank_cylinders():
+    robot = mujoco.MjModel.from_xml_path(str(anymal_d.XML_PATH))
+    data = mujoco.MjData(robot)
+    data.qpos[:7] = [0, 0, 0, 1, 0, 0, 0]
+    data.qpos[7:] = anymal_d.DEFAULT_JOINT_POS
+    mujoco.mj_kinematics(robot, data)
+    root, poses = urdf_link_poses(dict(zip(anymal_d.JOINT_NAMES, anymal_d.DEFAULT_JOINT_POS)))
+    for leg, name in zip(anymal_d.LEGS, anymal_d.SHANK_GEOMS):
+        link = root.find(f"link[@name='{leg}_FOOT']")
+        cylinder = [c for c in link.iter("collision") if c.find("geometry/cylinder") is not None][0]
+        rot, pos = poses[f"{leg}_FOOT"]
+        centre = pos + rot @ _floats(cylinder.find("origin").get("xyz"))
+        axis = rot[:, 2]  # the cylinder's origin has no rotation: along the link's z
+        half = float(cylinder.find("geometry/cylinder").get("length")) / 2
+        geom = robot.geom(name)
+        assert geom.size[0] == pytest.approx(float(cylinder.find("geometry/cylinder").get("radius")))
+        for sign in (-1, 1):
+            end = data.geom_xpos[geom.id] + sign * geom.size[1] * data.geom_xmat[geom.id].reshape(3, 3)[:, 2]
+            along = float((end - centre) @ axis)
+            assert abs(along) <= half
+            np.testing.assert_allclose(end, centre + along * axis, atol=1e-4)
+
+
 def test_mirror_maps_are_involutions_and_map_the_default_pose():
     for perm, sign in ((anymal_d.MIRROR_LR_PERM, anymal_d.MIRROR_LR_SIGN),
                        (anymal_d.MIRROR_FB_PERM, anymal_d.MIRROR_FB_SIGN)):
@@ -147,6 +170,16 @@ def test_stands_under_pd_on_flat_ground_in_mjx(platform_model):
 def _sphere_by_a_stone(centre, radius):
     """A free sphere by a 1 m stone (columns x >= 0.02 m) on a 2 cm heightfield, whose side is the
     one-cell slope a heightfield makes of it (x = 0.016 m at 20 cm below the stone's top)."""
+    return _in_mjx(*_geom_by_a_stone(centre, mujoco.mjtGeom.mjGEOM_SPHERE, [radius, 0, 0]))
+
+
+def _in_mjx(model, qpos):
+    return mjx.put_model(model), mjx.make_data(model).replace(qpos=jnp.asarray(qpos, jnp.float32))
+
+
+def _geom_by_a_stone(centre, geom_type, size, quat=(1.0, 0, 0, 0)):
+    """(MjModel, qpos) of `_sphere_by_a_stone`'s scene for a free geom of any type, size and
+    orientation (w, x, y, z)."""
     n = 21
     heights = np.zeros((n, n))
     heights[:, n // 2 + 1:] = 1.0
@@ -157,21 +190,19 @@ def _sphere_by_a_stone(centre, radius):
                             pos=[0.0, 0.0, -1.0], contype=0, conaffinity=1)
     body = spec.worldbody.add_body(name="sphere")
     body.add_freejoint()
-    body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[radius, 0, 0], contype=1,
-                  conaffinity=0, mass=0.1)
+    body.add_geom(type=geom_type, size=size, contype=1, conaffinity=0, mass=0.1)
     model = spec.compile()
     model.hfield_data[:] = heights.ravel()
-    data = mjx.make_data(model).replace(qpos=jnp.concatenate([jnp.asarray(centre, jnp.float32),
-                                                              jnp.array([1.0, 0, 0, 0])]))
-    return mjx.put_model(model), data
+    return model, np.concatenate([centre, quat])
 
 
-def _touching(centre, radius, collider="surface", contacts=4):
+def _touching(centre, radius, collider="surface", contacts=4, scene=None):
     """dist [k], pos [k, 3], normal [k, 3] of the sphere's contacts by `collider`
-    (`hfield_contacts.COLLIDERS`) keeping up to `contacts` per pair."""
+    (`hfield_contacts.COLLIDERS`) keeping up to `contacts` per pair; `scene`: another geom's
+    (model, data) instead of the sphere's."""
     from envs import hfield_contacts
 
-    model, data = _sphere_by_a_stone(centre, radius)
+    model, data = scene if scene is not None else _sphere_by_a_stone(centre, radius)
     hfield_contacts.use(collider, contacts)
     try:  # a fresh function per call: the collider table is read when a function is traced
         contact = jax.jit(lambda m, d: mjx.forward(m, d))(model, data)._impl.contact
@@ -233,6 +264,51 @@ def test_fewer_sphere_contacts_keep_the_deepest(contacts):
         np.testing.assert_allclose(fewer[0].min(), full[0].min(), atol=1e-6)
         gaps = np.linalg.norm(fewer[1][:, None] - full[1][None], axis=-1).min(axis=1)
         assert np.all(gaps < 1e-6), centre
+
+
+def test_capsule_heightfield_contacts_at_a_stones_edge():
+    """A shank-sized capsule leaning over the stone's edge, its lower end in the pit: one contact
+    at the edge, as deep as the capsule's radius less its segment's distance from the edge where
+    one of its sampled spheres is closest (and at most 0.34 r shallower between two), pushing it
+    away from the edge, perpendicular to its axis; clear of the edge, none; flat on the stone's
+    top, MuJoCo's own capsule-heightfield depth."""
+    from envs import hfield_contacts
+
+    radius, half = 0.0175, 0.13
+    tilt = np.pi / 6  # the axis (sin, 0, cos) leans over the stone (+x)
+    quat = (np.cos(tilt / 2), 0.0, np.sin(tilt / 2), 0.0)
+    axis, away = np.array([np.sin(tilt), 0, np.cos(tilt)]), np.array([-np.cos(tilt), 0, np.sin(tilt)])
+    edge = np.array([0.02, 0.003, 0.0])
+    spacing = 2 * half / (hfield_contacts.CAPSULE_SAMPLES - 1)
+
+    def contacts(gap, along):
+        centre = edge + gap * away - along * axis
+        scene = _geom_by_a_stone(centre, mujoco.mjtGeom.mjGEOM_CAPSULE, [radius, half, 0], quat)
+        return _touching(None, None, scene=_in_mjx(*scene))
+
+    # The edge nearest a sampled sphere (`along` = half a spacing from the middle), and midway
+    # between two.
+    dist, pos, normal = contacts(0.01, spacing / 2)
+    assert dist.shape == (1,)
+    np.testing.assert_allclose(dist[0], -(radius - 0.01), atol=5e-4)
+    np.testing.assert_allclose(normal[0], away, atol=0.05)
+    assert np.linalg.norm(pos[0] - edge) < 0.01
+    dist_mid, *_ = contacts(0.01, 0.0)
+    assert -(radius - 0.01) - 1e-4 <= dist_mid[0] <= -(radius - 0.01) + 0.34 * radius
+    assert contacts(0.03, spacing / 2)[0].size == 0
+    # Flat on the stone's top, 2 mm deep (axis along y), against MuJoCo's C collider.
+    flat = (np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0, 0.0)
+    centre = np.array([0.12, 0.0, radius - 0.002])
+    model, qpos = _geom_by_a_stone(centre, mujoco.mjtGeom.mjGEOM_CAPSULE, [radius, 0.08, 0], flat)
+    dist, _, normal = _touching(None, None, scene=_in_mjx(model, qpos))
+    np.testing.assert_allclose(dist, [-0.002], atol=1e-4)
+    np.testing.assert_allclose(normal[0], [0, 0, 1], atol=1e-3)
+    c_data = mujoco.MjData(model)
+    c_data.qpos[:] = qpos
+    mujoco.mj_forward(model, c_data)
+    np.testing.assert_allclose(c_data.contact.dist[:c_data.ncon].min(), -0.002, atol=2e-4)
+    with pytest.raises(ValueError, match="beyond the heightfield capsule collider"):
+        hfield_contacts.check_capsule("LF_SHANK", radius, 0.3)
 
 
 def test_closest_point_on_triangle_against_sampling():

@@ -3,14 +3,16 @@ ANYmal D for MuJoCo / MJX, written for this project from ../shared/robot/anymal_
 ANYbotics anymal_d_simple_description URDF, BSD 3-Clause, with fixed links merged into the 13 moving
 bodies; every body frame is parallel to the base at q = 0).
 
-Collision with the terrain (geom class "foot" and "knee"): the foot spheres where the URDF puts them and a
-sphere at each knee drive, all primitives that MJX collides with heightfields (envs/model.py switches
-the knees off by default: see its docstring). The rest of the body
-(base box, thighs, shanks) is represented by probe sites (class "probe", size = radius) that the
-environment tests against the terrain height under them: that is how the paper's thigh/shank collision
-penalty and the base/thigh termination are detected without the large heightfield sub-grids a box or a
-long capsule would cost in MJX. No cylinder collides (MJX does not support it); no self-collision
-(robot geoms have contype 1, conaffinity 0; the terrain has contype 0, conaffinity 1).
+Collision with the terrain (geom classes "foot", "knee" and "shank"): the foot spheres where the URDF
+puts them, a sphere at each knee drive and a capsule on each shank tube (the URDF's shank cylinder,
+radius 1.75 cm, on its axis from 3 cm below the knee drive down to the foot sphere), all primitives that MJX
+collides with heightfields (envs/model.py switches knees and shanks on and off: see its docstring;
+envs/hfield_contacts.py collides them with the surface). The rest of the body (base box, thighs) and
+the shanks' collision penalty are represented by probe sites (class "probe", size = radius) that the
+environment tests against the terrain height under them: that is how the paper's thigh/shank
+collision penalty and the base termination are detected without the large heightfield sub-grids a box
+would cost in MJX. No cylinder collides (MJX does not support it); no self-collision (robot geoms
+have contype 1, conaffinity 0; the terrain has contype 0, conaffinity 1).
 
 Actuation: one torque motor per joint, clipped at the URDF effort limit (80 N m); the environment
 closes the PD loop on the physics step, with gains from its config. Solver settings below are the
@@ -42,6 +44,10 @@ defaults that envs/model.py may override from config.
       </default>
       <default class="knee">
         <geom type="sphere" size="0.06" contype="1" conaffinity="0" condim="3" friction="1.0 0.005 0.0001"
+              group="3" density="0" rgba="0.8 0.3 0.1 0.5"/>
+      </default>
+      <default class="shank">
+        <geom type="capsule" size="0.0175" contype="1" conaffinity="0" condim="3" friction="1.0 0.005 0.0001"
               group="3" density="0" rgba="0.8 0.3 0.1 0.5"/>
       </default>
       <default class="probe">
@@ -89,6 +95,7 @@ defaults that envs/model.py may override from config.
           <geom name="LF_KNEE" class="knee" pos="0 0 0"/>
           <geom class="visual" type="box" size="0.0664 0.0415 0.0287" pos="0.06642 0 0"/>
           <geom class="visual" type="capsule" size="0.0175" fromto="0.1 0.00536 0.0337 0.1 0.01411 -0.36208"/>
+          <geom name="LF_SHANK" class="shank" fromto="0.1 0.00536 -0.03 0.1 0.00536 -0.31"/>
           <geom name="LF_FOOT" class="foot" pos="0.1 0.01411 -0.36208"/>
           <site name="LF_KNEE_probe" class="probe" pos="0 0 0" size="0.071"/>
           <site name="LF_SHANK_probe0" class="probe" pos="0.1 0.007 -0.11" size="0.03"/>
@@ -114,6 +121,7 @@ defaults that envs/model.py may override from config.
           <geom name="RF_KNEE" class="knee" pos="0 0 0"/>
           <geom class="visual" type="box" size="0.0664 0.0415 0.0287" pos="0.06642 0 0"/>
           <geom class="visual" type="capsule" size="0.0175" fromto="0.1 -0.00536 0.0337 0.1 -0.01411 -0.36208"/>
+          <geom name="RF_SHANK" class="shank" fromto="0.1 -0.00536 -0.03 0.1 -0.00536 -0.31"/>
           <geom name="RF_FOOT" class="foot" pos="0.1 -0.01411 -0.36208"/>
           <site name="RF_KNEE_probe" class="probe" pos="0 0 0" size="0.071"/>
           <site name="RF_SHANK_probe0" class="probe" pos="0.1 -0.007 -0.11" size="0.03"/>
@@ -139,6 +147,7 @@ defaults that envs/model.py may override from config.
           <geom name="LH_KNEE" class="knee" pos="0 0 0"/>
           <geom class="visual" type="box" size="0.0664 0.0415 0.0287" pos="-0.06642 0 0"/>
           <geom class="visual" type="capsule" size="0.0175" fromto="-0.1 0.00536 0.0337 -0.1 0.01411 -0.36208"/>
+          <geom name="LH_SHANK" class="shank" fromto="-0.1 0.00536 -0.03 -0.1 0.00536 -0.31"/>
           <geom name="LH_FOOT" class="foot" pos="-0.1 0.01411 -0.36208"/>
           <site name="LH_KNEE_probe" class="probe" pos="0 0 0" size="0.071"/>
           <site name="LH_SHANK_probe0" class="probe" pos="-0.1 0.007 -0.11" size="0.03"/>
@@ -164,6 +173,7 @@ defaults that envs/model.py may override from config.
           <geom name="RH_KNEE" class="knee" pos="0 0 0"/>
           <geom class="visual" type="box" size="0.0664 0.0415 0.0287" pos="-0.06642 0 0"/>
           <geom class="visual" type="capsule" size="0.0175" fromto="-0.1 -0.00536 0.0337 -0.1 -0.01411 -0.36208"/>
+          <geom name="RH_SHANK" class="shank" fromto="-0.1 -0.00536 -0.03 -0.1 -0.00536 -0.31"/>
           <geom name="RH_FOOT" class="foot" pos="-0.1 -0.01411 -0.36208"/>
           <site name="RH_KNEE_probe" class="probe" pos="0 0 0" size="0.071"/>
           <site name="RH_SHANK_probe0" class="probe" pos="-0.1 -0.007 -0.11" size="0.03"/>
