@@ -165,15 +165,16 @@ def _capsule_heightfield(h, s, subgrid_size):
     `CAPSULE_SAMPLES` spheres of the capsule's radius centred along its segment (local z), each
     collided with the surface triangles of its own sub-grid as `_sphere_heightfield` does.
 
-    MJX's `subgrid_size` is sized for the capsule's bounding sphere (16 x 16 cells for a 26 cm
-    shank at 2 cm); the spheres' sub-grids cover a tenth of those triangles."""
+    MJX's `subgrid_size` is sized for the capsule's bounding sphere (17 x 17 cells for a 28 cm
+    shank at 2 cm); the spheres' sub-grids (12 of 3 x 3 at 2 cm) hold about a third of those
+    cells."""
     del subgrid_size
     dx, dy = 2 * h.size[0] / (h.ncol - 1), 2 * h.size[1] / (h.nrow - 1)
     sample_grid = (min(int(np.ceil(2 * CAPSULE_MAX_RADIUS / dx)) + 1, h.ncol),
                    min(int(np.ceil(2 * CAPSULE_MAX_RADIUS / dy)) + 1, h.nrow))
     offsets = jnp.linspace(-1.0, 1.0, CAPSULE_SAMPLES) * s.size[1]
-    sample = lambda t: _sphere_heightfield(h, s.replace(pos=s.pos + s.mat[:, 2] * t), sample_grid, 1)
-    dist, pos, frame = jax.vmap(sample)(offsets)
+    dist, pos, frame = jax.vmap(lambda t: _sphere_heightfield(
+        h, s.replace(pos=s.pos + s.mat[:, 2] * t), sample_grid, 1))(offsets)
     deepest = jnp.argmin(dist)
     return dist[deepest], pos[deepest], frame[deepest]
 

@@ -40,9 +40,12 @@ def build_model(grid: TerrainGrid, *, timestep: float = 0.005, iterations: int =
         against 0.9 %) at 0.72 x the bare physics rate (`results/ab_knees_surface_h200.md`);
         checkpoints up to 1665 were trained without them.
       shank_collision: let the shank capsules (the URDF's shank cylinder, radius 1.75 cm, on its
-        axis from 3 cm below the knee drive to the foot sphere) collide with the terrain, as the URDF's shank
+        axis from 3 cm below the knee drive to the foot sphere) collide with the terrain, as that
         cylinder does in Isaac Gym: without them a foot that drops into a gap takes its shank
-        through the stone's edge until the knee sphere lands on the stone, 25-30 cm down.
+        through the stone's edge until the knee sphere lands on the stone, 25-30 cm down. With
+        the "surface" collider they collide with the surface too, else by MJX's capsule test.
+        Off by default: checkpoint 3031 falls about as often with them walking blind into gaps,
+        at 0.84x the bare physics rate on the CPU (`results/shank_collision_cpu.md`).
       sphere_heightfield: "surface" (`envs/hfield_contacts.py`: feet and knees against the
         heightfield's surface triangles), "bounded_mjx" (MJX's prism test with each depth bounded
         by the radius, the collider of the checkpoints trained before 2026-12-16) or "mjx" (MJX's

@@ -86,41 +86,48 @@ def test_total_mass_matches_urdf():
     assert urdf_mass == pytest.approx(anymal_d.TOTAL_MASS, abs=0.1)
 
 
-def test_feet_at_default_pose_match_urdf():
+def _at_default_pose():
+    """(MjModel, MjData) of our MJCF and (URDF root, link poses) of the URDF, both at the default
+    pose with the base at the origin."""
     robot = mujoco.MjModel.from_xml_path(str(anymal_d.XML_PATH))
     data = mujoco.MjData(robot)
     data.qpos[:7] = [0, 0, 0, 1, 0, 0, 0]
     data.qpos[7:] = anymal_d.DEFAULT_JOINT_POS
     mujoco.mj_kinematics(robot, data)
     root, poses = urdf_link_poses(dict(zip(anymal_d.JOINT_NAMES, anymal_d.DEFAULT_JOINT_POS)))
+    return robot, data, root, poses
+
+
+def _urdf_foot_collision(root, poses, leg: str, shape: str):
+    """The URDF's collision `shape` element of leg's FOOT link, its world centre and the link's
+    world rotation."""
+    link = root.find(f"link[@name='{leg}_FOOT']")
+    collision = [c for c in link.iter("collision") if c.find(f"geometry/{shape}") is not None][0]
+    rot, pos = poses[f"{leg}_FOOT"]
+    centre = pos + rot @ _floats(collision.find("origin").get("xyz"))
+    return collision.find(f"geometry/{shape}"), centre, rot
+
+
+def test_feet_at_default_pose_match_urdf():
+    robot, data, root, poses = _at_default_pose()
     for leg, geom in zip(anymal_d.LEGS, anymal_d.FOOT_GEOMS):
-        link = root.find(f"link[@name='{leg}_FOOT']")
-        sphere = [c for c in link.iter("collision") if c.find("geometry/sphere") is not None][0]
-        rot, pos = poses[f"{leg}_FOOT"]
-        urdf_centre = pos + rot @ _floats(sphere.find("origin").get("xyz"))
+        _, urdf_centre, _ = _urdf_foot_collision(root, poses, leg, "sphere")
         np.testing.assert_allclose(data.geom_xpos[robot.geom(geom).id], urdf_centre, atol=1e-4)
         depth = -(data.geom_xpos[robot.geom(geom).id][2] - anymal_d.FOOT_RADIUS)
         assert depth == pytest.approx(anymal_d.DEFAULT_FOOT_DEPTH, abs=5e-4)
 
 
 def test_shank_capsules_lie_on_the_urdf_shank_cylinders():
-    robot = mujoco.MjModel.from_xml_path(str(anymal_d.XML_PATH))
-    data = mujoco.MjData(robot)
-    data.qpos[:7] = [0, 0, 0, 1, 0, 0, 0]
-    data.qpos[7:] = anymal_d.DEFAULT_JOINT_POS
-    mujoco.mj_kinematics(robot, data)
-    root, poses = urdf_link_poses(dict(zip(anymal_d.JOINT_NAMES, anymal_d.DEFAULT_JOINT_POS)))
+    robot, data, root, poses = _at_default_pose()
     for leg, name in zip(anymal_d.LEGS, anymal_d.SHANK_GEOMS):
-        link = root.find(f"link[@name='{leg}_FOOT']")
-        cylinder = [c for c in link.iter("collision") if c.find("geometry/cylinder") is not None][0]
-        rot, pos = poses[f"{leg}_FOOT"]
-        centre = pos + rot @ _floats(cylinder.find("origin").get("xyz"))
+        cylinder, centre, rot = _urdf_foot_collision(root, poses, leg, "cylinder")
         axis = rot[:, 2]  # the cylinder's origin has no rotation: along the link's z
-        half = float(cylinder.find("geometry/cylinder").get("length")) / 2
+        half = float(cylinder.get("length")) / 2
         geom = robot.geom(name)
-        assert geom.size[0] == pytest.approx(float(cylinder.find("geometry/cylinder").get("radius")))
+        assert geom.size[0] == pytest.approx(float(cylinder.get("radius")))
+        geom_axis = data.geom_xmat[geom.id].reshape(3, 3)[:, 2]
         for sign in (-1, 1):
-            end = data.geom_xpos[geom.id] + sign * geom.size[1] * data.geom_xmat[geom.id].reshape(3, 3)[:, 2]
+            end = data.geom_xpos[geom.id] + sign * geom.size[1] * geom_axis
             along = float((end - centre) @ axis)
             assert abs(along) <= half
             np.testing.assert_allclose(end, centre + along * axis, atol=1e-4)
@@ -277,7 +284,8 @@ def test_capsule_heightfield_contacts_at_a_stones_edge():
     radius, half = 0.0175, 0.13
     tilt = np.pi / 6  # the axis (sin, 0, cos) leans over the stone (+x)
     quat = (np.cos(tilt / 2), 0.0, np.sin(tilt / 2), 0.0)
-    axis, away = np.array([np.sin(tilt), 0, np.cos(tilt)]), np.array([-np.cos(tilt), 0, np.sin(tilt)])
+    axis = np.array([np.sin(tilt), 0, np.cos(tilt)])
+    away = np.array([-np.cos(tilt), 0, np.sin(tilt)])  # perpendicular to it, off the stone
     edge = np.array([0.02, 0.003, 0.0])
     spacing = 2 * half / (hfield_contacts.CAPSULE_SAMPLES - 1)
 

@@ -3,16 +3,17 @@ ANYmal D for MuJoCo / MJX, written for this project from ../shared/robot/anymal_
 ANYbotics anymal_d_simple_description URDF, BSD 3-Clause, with fixed links merged into the 13 moving
 bodies; every body frame is parallel to the base at q = 0).
 
-Collision with the terrain (geom classes "foot", "knee" and "shank"): the foot spheres where the URDF
-puts them, a sphere at each knee drive and a capsule on each shank tube (the URDF's shank cylinder,
-radius 1.75 cm, on its axis from 3 cm below the knee drive down to the foot sphere), all primitives that MJX
-collides with heightfields (envs/model.py switches knees and shanks on and off: see its docstring;
-envs/hfield_contacts.py collides them with the surface). The rest of the body (base box, thighs) and
-the shanks' collision penalty are represented by probe sites (class "probe", size = radius) that the
-environment tests against the terrain height under them: that is how the paper's thigh/shank
-collision penalty and the base termination are detected without the large heightfield sub-grids a box
-would cost in MJX. No cylinder collides (MJX does not support it); no self-collision (robot geoms
-have contype 1, conaffinity 0; the terrain has contype 0, conaffinity 1).
+Collision with the terrain (geom classes "foot", "knee" and "shank"): the foot spheres where the
+URDF puts them, a sphere at each knee drive and a capsule on each shank tube (the URDF's shank
+cylinder, radius 1.75 cm, on its axis from 3 cm below the knee drive down to the foot sphere), all
+primitives that MJX collides with heightfields (envs/model.py switches knees and shanks on and off:
+see its docstring; envs/hfield_contacts.py collides them with the surface). The rest of the body
+(base box, thighs) and the shanks' collision penalty are represented by probe sites (class "probe",
+size = radius) that the environment tests against the terrain height under them: that is how the
+paper's thigh/shank collision penalty and the base termination are detected without the large
+heightfield sub-grids a box would cost in MJX. No cylinder collides (MJX does not support it); no
+self-collision (robot geoms have contype 1, conaffinity 0; the terrain has contype 0, conaffinity
+1).
 
 Actuation: one torque motor per joint, clipped at the URDF effort limit (80 N m); the environment
 closes the PD loop on the physics step, with gains from its config. Solver settings below are the
