@@ -1,18 +1,20 @@
 """Where a policy's base motion goes, and whether its critic sees the target.
 
     python scripts/gait_check.py --ckpt DIR [--terrain stones_everywhere] [--level 0] [--robots 32]
-                                 [--distance 3] [--set KEY=VALUE] [--sampled] [--hide-pits]
-                                 [--critic] [--symmetry] [--contacts]
+                                 [--distance 3] [--set KEY=VALUE] [--sampled [--std-scale K]]
+                                 [--hide-pits] [--critic] [--symmetry] [--contacts]
 
 One episode per robot, as `evaluate.py` runs them (deterministic policy, noise and physics
 randomization on, pushes off), on one tile of `--terrain` (or flat ground, `flat`, to tell the gait
-from the terrain); `--sampled` draws the actions from the policy's Gaussian as training
-does. Per control step it takes the base's planar velocity v and the unit direction u to the
-target, and prints the means over robots and steps of |v|, of v . u (the speed toward the target),
-of cos<v, u> ("Move in Direction"), of 1(|v| < 0.2) ("slow", what "Don't wait" charges) and of the
-same on the 3-D base velocity ("slow_3d", its charge with `rewards.dont_wait.planar=False`), and the
-mean net displacement toward the target. A base that sways earns "Move in Direction" without
-getting anywhere: then |v| and cos are high while v . u and the displacement stay small.
+from the terrain); `--sampled` draws the actions from the policy's Gaussian as training does,
+`--std-scale K` with a K times wider Gaussian (would more exploration cross the gaps?). Per control
+step it takes the base's planar velocity v and the unit direction u to the target, and prints the
+means over robots and steps of |v|, of v . u (the speed toward the target), of cos<v, u> ("Move in
+Direction"), of 1(|v| < 0.2) ("slow", what "Don't wait" charges) and of the same on the 3-D base
+velocity ("slow_3d", its charge with `rewards.dont_wait.planar=False`), the mean net displacement
+toward the target, and the share of robots that end alive within the success radius (`reached`). A
+base that sways earns "Move in Direction" without getting anywhere: then |v| and cos are high while
+v . u and the displacement stay small.
 
 `--hide-pits` replaces the height-scan entries over pits (more than 0.5 m, `tiles.PIT_THRESHOLD`,
 below the scan's median) by the median before the policy sees them: a robot that stops at gaps
@@ -146,6 +148,16 @@ def symmetry_report(trainer, training, env, obs, rng, clip_epsilon: float) -> di
     return jax.tree_util.tree_map(float, jax.device_get(per_mirror(obs, rng)))
 
 
+def scale_std(policy_params, scale: float):
+    """The actor's params with its state-independent action std (`std_param`, Brax's "scalar"
+    noise) times `scale`."""
+    params = policy_params["params"]
+    if "std_param" not in params:
+        raise ValueError(f"expected the actor's 'std_param' among {sorted(params)}")
+    std = jax.tree_util.tree_map(lambda x: x * scale, params["std_param"])
+    return {**policy_params, "params": {**params, "std_param": std}}
+
+
 def unreachable(hmap, centres: jax.Array, radius: float, step: float = 0.01) -> jax.Array:
     """[...] bool: spheres of `radius` at `centres` [..., 3] whose lowest point lies above the
     highest terrain under their disk (sampled every `step`), so that nothing can touch them."""
@@ -205,6 +217,8 @@ def main(argv=None):
     parser.add_argument("--distance", type=float, default=3.0)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--sampled", action="store_true", help="sample actions as in training")
+    parser.add_argument("--std-scale", type=float, default=1.0,
+                        help="with --sampled: the actor's action std times this (more exploration)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="env config override, e.g. sim.knee_collision=True (repeatable)")
     parser.add_argument("--hide-pits", action="store_true",
@@ -217,6 +231,10 @@ def main(argv=None):
                         help="target distances (m, straight ahead) the critic is asked about")
     args = parser.parse_args(argv)
     config, trainer, training = evaluate.load_training(args.ckpt)
+    if args.std_scale != 1.0:
+        if not args.sampled:
+            parser.error("--std-scale needs --sampled")
+        training = training.replace(policy_params=scale_std(training.policy_params, args.std_scale))
     act = trainer.policy(training, deterministic=not args.sampled)
     try:
         env_config = bench.apply_overrides(evaluate.eval_env_config(
@@ -273,9 +291,11 @@ def main(argv=None):
     means["path_length_m"] = float(np.mean(np.sum(rows["speed"] * alive, axis=0) * env.dt))
     means["seconds_alive"] = float(np.mean(alive.sum(axis=0) * env.dt))
     means["fell"] = float(np.mean(~alive[-1]))
+    radius = float(env_config.task.success_radius)
+    means["reached"] = float(np.mean(alive[-1] & (np.linalg.norm(end - target, axis=-1) < radius)))
     report = {"terrain": args.terrain, "set": args.set, "level": args.level,
-              "distance": args.distance, "sampled": args.sampled, "hide_pits": args.hide_pits,
-              **means}
+              "distance": args.distance, "sampled": args.sampled, "std_scale": args.std_scale,
+              "hide_pits": args.hide_pits, **means}
     if args.critic:
         report["critic"] = critic_report(trainer, training, env.layout, np.asarray(rows["obs"]),
                                          np.asarray(rows["reward"]), np.asarray(rows["acting"]),
