@@ -2,7 +2,7 @@
 
     python scripts/gait_check.py --ckpt DIR [--terrain stones_everywhere] [--level 0] [--robots 32]
                                  [--distance 3] [--set KEY=VALUE] [--sampled [--std-scale K]]
-                                 [--hide-pits] [--critic] [--symmetry] [--contacts]
+                                 [--hide-pits] [--critic] [--symmetry] [--gaps] [--contacts]
 
 One episode per robot, as `evaluate.py` runs them (deterministic policy, noise and physics
 randomization on, pushes off), on one tile of `--terrain` (or flat ground, `flat`, to tell the gait
@@ -32,6 +32,9 @@ episode's states s, the mean over joints of |mu(M s) - M mu(s)| / sigma, and, fo
 from the policy at s, the share of mirrored pairs (M s, M a) whose ratio pi(M a | M s) / pi(a | s)
 lies outside PPO's clip range: the augmented samples reuse the originals' behaviour
 log-probabilities, so this is their clip fraction before any update.
+
+`--gaps` reports, per width of the first gap on the straight line from spawn to target, how many
+robots had such a gap and the share that reached the target: does the policy cross only narrow ones?
 
 `--contacts` reports the terrain contacts of the feet and the knee spheres (and of the shank capsules
 where `sim.shank_collision` is on, without the last figure): the share of robot-steps
@@ -81,6 +84,29 @@ def hide_pits(obs: jax.Array, scan: slice) -> jax.Array:
     median = jnp.median(heights, axis=-1, keepdims=True)
     pit = heights > median - tiles.PIT_THRESHOLD
     return obs.at[:, scan].set(jnp.where(pit, median, heights))
+
+
+def first_gap_width(hmap, start: np.ndarray, target: np.ndarray, step: float = 0.01) -> np.ndarray:
+    """[B] width (m) of the first pit run (`tiles.PIT_THRESHOLD`) on the straight line from each
+    `start` [B, 2] to its `target` [B, 2], sampled every `step`; 0 where the line crosses none."""
+    length = np.linalg.norm(target - start, axis=-1)
+    ticks = np.arange(0.0, length.max() + step, step)
+    points = start[:, None] + (target - start)[:, None] * (ticks / length[:, None])[..., None]
+    pit = (np.asarray(terrain_scan.height_at(hmap, jnp.asarray(points, jnp.float32)))
+           < tiles.PIT_THRESHOLD) & (ticks[None] <= length[:, None])
+    first = np.argmax(pit, axis=1)
+    after = np.where(np.arange(len(ticks))[None] >= first[:, None], ~pit, False)
+    end = np.where(after.any(axis=1), np.argmax(after, axis=1), len(ticks))
+    return np.where(pit.any(axis=1), (end - first) * step, 0.0)
+
+
+def gap_report(widths: np.ndarray, reached: np.ndarray, edges=(0.04, 0.08, 0.12)) -> dict:
+    """Robots and the share that reached the target per first-gap width bin (m)."""
+    bins = np.digitize(widths, edges)
+    names = [f"<{edges[0]}"] + [f"{a}-{b}" for a, b in zip(edges, edges[1:])] + [f">={edges[-1]}"]
+    return {name: {"robots": int(np.sum(bins == i)),
+                   "reached": float(reached[bins == i].mean()) if np.any(bins == i) else None}
+            for i, name in enumerate(names)}
 
 
 def discounted_returns(rewards: np.ndarray, acting: np.ndarray, discount: float) -> np.ndarray:
@@ -225,6 +251,8 @@ def main(argv=None):
                         help="show the policy flat ground where the scan sees pits")
     parser.add_argument("--critic", action="store_true", help="also report the value network")
     parser.add_argument("--symmetry", action="store_true", help="also report the actor's asymmetry")
+    parser.add_argument("--gaps", action="store_true",
+                        help="also report the first gap on each robot's line to its target")
     parser.add_argument("--contacts", action="store_true",
                         help="also report the feet's and knees' terrain contacts")
     parser.add_argument("--moved", type=float, nargs="+", default=[0.0, 0.5, 1.0, 2.0, 4.0],
@@ -292,7 +320,8 @@ def main(argv=None):
     means["seconds_alive"] = float(np.mean(alive.sum(axis=0) * env.dt))
     means["fell"] = float(np.mean(~alive[-1]))
     radius = float(env_config.task.success_radius)
-    means["reached"] = float(np.mean(alive[-1] & (np.linalg.norm(end - target, axis=-1) < radius)))
+    reached = alive[-1] & (np.linalg.norm(end - target, axis=-1) < radius)
+    means["reached"] = float(np.mean(reached))
     report = {"terrain": args.terrain, "set": args.set, "level": args.level,
               "distance": args.distance, "sampled": args.sampled, "std_scale": args.std_scale,
               "hide_pits": args.hide_pits, **means}
@@ -307,6 +336,8 @@ def main(argv=None):
                                              float(config.ppo.clip_epsilon))
     if args.contacts:
         report["contacts"] = contact_report(env, rows)
+    if args.gaps:
+        report["first_gap_width_m"] = gap_report(first_gap_width(env.hmap, start, target), reached)
     print(json.dumps(report, indent=1))
     return report
 
