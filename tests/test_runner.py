@@ -214,6 +214,28 @@ def test_a_loaded_policy_samples_only_when_asked_and_the_gait_check_diagnostics(
     centres = jnp.array([[0.16, 0.1, 0.57], [0.16, 0.1, 0.55], [0.07, 0.1, 0.3], [0.02, 0.1, 0.07]])
     np.testing.assert_array_equal(np.asarray(gait_check.unreachable(hmap, centres, 0.06)),
                                   [True, False, False, True])
+    # The first pit run on each robot's line to its target: a 6 cm pit (x 0.09-0.15 m below the
+    # threshold) crossed, a line on flat ground, a line that ends in the pit.
+    ground = np.zeros((11, 11), np.float32)
+    ground[:, 5:8] = -1.0
+    hmap = terrain_scan.HeightMap(jnp.asarray(ground), jnp.zeros(2), 0.02)
+    start = np.array([[0.02, 0.1], [0.02, 0.02], [0.02, 0.1]])
+    target = np.array([[0.2, 0.1], [0.06, 0.02], [0.12, 0.1]])
+    widths = gait_check.first_gap_width(hmap, start, target)
+    np.testing.assert_allclose(widths, [0.06, 0.0, 0.03], atol=0.011)
+    report = gait_check.gap_report(np.array([0.01, 0.05, 0.06, 0.2]), np.array([1, 0, 1, 0], bool))
+    assert report["<0.04"] == {"robots": 1, "reached": 1.0}
+    assert report["0.04-0.08"] == {"robots": 2, "reached": 0.5}
+    assert report["0.08-0.12"] == {"robots": 0, "reached": None}
+    assert report[">=0.12"] == {"robots": 1, "reached": 0.0}
+    # A wider Gaussian: the std params times the scale, the rest unchanged; only with --sampled.
+    wider = gait_check.scale_std(training.policy_params, 2.0)["params"]
+    np.testing.assert_allclose(wider["std_param"]["value"],
+                               2.0 * np.asarray(training.policy_params["params"]["std_param"]["value"]))
+    np.testing.assert_array_equal(wider["Dense_0"]["kernel"],
+                                  training.policy_params["params"]["Dense_0"]["kernel"])
+    with pytest.raises(SystemExit):
+        gait_check.main(["--ckpt", ckpt, "--std-scale", "2"])
     with pytest.raises(SystemExit):  # a mistyped override stops before any env is built
         gait_check.main(["--ckpt", ckpt, "--set", "sim.no_such_key=1"])
 
