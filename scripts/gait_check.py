@@ -254,7 +254,7 @@ def main(argv=None):
     parser.add_argument("--gaps", action="store_true",
                         help="also report the first gap on each robot's line to its target")
     parser.add_argument("--contacts", action="store_true",
-                        help="also report the feet's and knees' terrain contacts")
+                        help="also report the feet's, knees' (and shanks') terrain contacts")
     parser.add_argument("--moved", type=float, nargs="+", default=[0.0, 0.5, 1.0, 2.0, 4.0],
                         help="target distances (m, straight ahead) the critic is asked about")
     args = parser.parse_args(argv)
