@@ -37,9 +37,19 @@ def scale_mean_layer(policy_params, scale: float):
     With `noise_std_type="scalar"` Brax's actor is an MLP of hidden layers followed by one Dense
     layer for the mean (`Dense_0`) and a separate `std_param`.
     """
+    return _scale_actor_part(policy_params, "Dense_0", "mean layer", scale)
+
+
+def scale_action_std(policy_params, scale: float):
+    """The actor's params with its state-independent action std (`std_param`) times `scale`: the
+    same mean, a `scale` times wider Gaussian."""
+    return _scale_actor_part(policy_params, "std_param", "action std", scale)
+
+
+def _scale_actor_part(policy_params, name: str, what: str, scale: float):
     params = policy_params["params"]
-    if "Dense_0" not in params:
-        raise ValueError(f"expected the actor's mean layer 'Dense_0' among {sorted(params)}; "
+    if name not in params:
+        raise ValueError(f"expected the actor's {what} {name!r} among {sorted(params)}; "
                          "Brax's PPO network layout has changed")
-    mean_layer = jax.tree_util.tree_map(lambda x: x * scale, params["Dense_0"])
-    return {**policy_params, "params": {**params, "Dense_0": mean_layer}}
+    scaled = jax.tree_util.tree_map(lambda x: x * scale, params[name])
+    return {**policy_params, "params": {**params, name: scaled}}

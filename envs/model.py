@@ -94,7 +94,8 @@ def _finish(model: mujoco.MjModel, knee_collision: bool, shank_collision: bool) 
         () if shank_collision else anymal_d.SHANK_GEOMS)
     for name in off:
         model.geom(name).contype = 0
-    for name in anymal_d.SHANK_GEOMS if shank_collision else ():
-        radius, half_length = model.geom(name).size[:2]
-        hfield_contacts.check_capsule(name, float(radius), float(half_length))
+    if shank_collision:
+        for name in anymal_d.SHANK_GEOMS:
+            radius, half_length = model.geom(name).size[:2]
+            hfield_contacts.check_capsule(name, float(radius), float(half_length))
     return model

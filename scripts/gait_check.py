@@ -58,7 +58,7 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 import bench  # noqa: E402
 import envs  # noqa: E402
 import evaluate  # noqa: E402
-from agents import augment  # noqa: E402
+from agents import augment, networks  # noqa: E402
 from envs import anymal_d  # noqa: E402
 from terrains import scan as terrain_scan  # noqa: E402
 from terrains import tiles  # noqa: E402
@@ -174,16 +174,6 @@ def symmetry_report(trainer, training, env, obs, rng, clip_epsilon: float) -> di
     return jax.tree_util.tree_map(float, jax.device_get(per_mirror(obs, rng)))
 
 
-def scale_std(policy_params, scale: float):
-    """The actor's params with its state-independent action std (`std_param`, Brax's "scalar"
-    noise) times `scale`."""
-    params = policy_params["params"]
-    if "std_param" not in params:
-        raise ValueError(f"expected the actor's 'std_param' among {sorted(params)}")
-    std = jax.tree_util.tree_map(lambda x: x * scale, params["std_param"])
-    return {**policy_params, "params": {**params, "std_param": std}}
-
-
 def unreachable(hmap, centres: jax.Array, radius: float, step: float = 0.01) -> jax.Array:
     """[...] bool: spheres of `radius` at `centres` [..., 3] whose lowest point lies above the
     highest terrain under their disk (sampled every `step`), so that nothing can touch them."""
@@ -262,7 +252,8 @@ def main(argv=None):
     if args.std_scale != 1.0:
         if not args.sampled:
             parser.error("--std-scale needs --sampled")
-        training = training.replace(policy_params=scale_std(training.policy_params, args.std_scale))
+        training = training.replace(
+            policy_params=networks.scale_action_std(training.policy_params, args.std_scale))
     act = trainer.policy(training, deterministic=not args.sampled)
     try:
         env_config = bench.apply_overrides(evaluate.eval_env_config(

@@ -229,7 +229,7 @@ def test_a_loaded_policy_samples_only_when_asked_and_the_gait_check_diagnostics(
     assert report["0.08-0.12"] == {"robots": 0, "reached": None}
     assert report[">=0.12"] == {"robots": 1, "reached": 0.0}
     # A wider Gaussian: the std params times the scale, the rest unchanged; only with --sampled.
-    wider = gait_check.scale_std(training.policy_params, 2.0)["params"]
+    wider = networks.scale_action_std(training.policy_params, 2.0)["params"]
     np.testing.assert_allclose(wider["std_param"]["value"],
                                2.0 * np.asarray(training.policy_params["params"]["std_param"]["value"]))
     np.testing.assert_array_equal(wider["Dense_0"]["kernel"],
