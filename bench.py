@@ -5,6 +5,7 @@
     python bench.py --train --envs 8192 --set env.sim.ls_iterations=4 --out results/v.json  # a variant
     python bench.py --envs 4096 --variants env.sim.iterations=3 env.sim.iterations=2,env.sim.ls_iterations=4
     python bench.py --envs 4096 --learn --variants ppo.matmul_precision=tensorfloat32
+    python bench.py --envs 4096 --learn --profile --out results/profile_learn.json
 
 (a) `physics`: `decimation` x `mjx.step` per env step, under the PD law holding the default pose,
     vmapped over the batch: what one control step of simulation costs with nothing else.
@@ -19,6 +20,9 @@
     with the rate over the first: solver settings compared in one process on one GPU. With
     `--learn`, the learning step alone (RND, GAE, the augmented epochs) on a random rollout
     instead: e.g. matmul precisions.
+(f) `--profile`: where the time of one call of (a) (or with `--learn`, of the learning step) goes:
+    the JAX profiler's trace summarized per timeline (on a GPU, per stream: kernels) as the ops
+    with the most time, their counts and kinds (matmul, copy, gather/scatter, fusion, ...).
 
 Both start from the env's reset states on the Stones-Everywhere grid and run `--steps` steps inside
 one `jax.lax.scan`; the time excludes compilation (one warm-up call first). `--set KEY=VALUE`
@@ -57,7 +61,9 @@ def _timed(fn, *args, repeats: int = 2) -> float:
     return best
 
 
-def bench_env(env, num_envs: int, steps: int, seed: int = 0, physics_only: bool = False) -> dict:
+def _physics_call(env, num_envs: int, steps: int, seed: int = 0):
+    """(a) as a compiled call and its argument: `steps` control steps of bare physics (`decimation`
+    x `mjx.step` under the PD law holding the default pose) from the reset states."""
     states = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(seed), num_envs))
     c = env.config
     target = jnp.asarray(anymal_d.DEFAULT_JOINT_POS)
@@ -76,6 +82,11 @@ def bench_env(env, num_envs: int, steps: int, seed: int = 0, physics_only: bool 
         return jax.lax.scan(lambda d, _: (jax.vmap(physics_step)(d), None), data, None,
                             length=steps)[0].qpos
 
+    return physics_rollout, (states.pipeline_state,), states
+
+
+def bench_env(env, num_envs: int, steps: int, seed: int = 0, physics_only: bool = False) -> dict:
+    physics_rollout, args, states = _physics_call(env, num_envs, steps, seed)
     zeros = jnp.zeros((num_envs, env.action_size))
 
     @jax.jit
@@ -83,7 +94,7 @@ def bench_env(env, num_envs: int, steps: int, seed: int = 0, physics_only: bool 
         return jax.lax.scan(lambda s, _: (jax.vmap(env.step)(s, zeros), None), state, None,
                             length=steps)[0].obs
 
-    physics_s = _timed(physics_rollout, states.pipeline_state)
+    physics_s = _timed(physics_rollout, *args)
     if physics_only:
         return {"num_envs": num_envs, "steps": steps,
                 "physics_steps_per_s": num_envs * steps / physics_s}
@@ -127,10 +138,10 @@ def bench_train(env, config, num_envs: int, num_devices: int = 1, seed: int = 0)
             "train_steps_per_s": trainer.steps_per_iteration / seconds}
 
 
-def bench_learn(env, config, num_envs: int, seed: int = 0) -> dict:
-    """Seconds of the learning step alone (`Trainer.learn`: RND reward, GAE, the epochs of
-    augmented minibatches, the normalizer update) on a random rollout of a training iteration's
-    shape: how much of (c) is not simulation."""
+def _learn_call(env, config, num_envs: int, seed: int = 0):
+    """The learning step (`Trainer.learn`: RND reward, GAE, the epochs of augmented minibatches,
+    the normalizer update) as a compiled call, its arguments (a random rollout of a training
+    iteration's shape) and the trainer."""
     trainer, state = _trainer(env, config, num_envs, seed)
     steps, obs_size, action_size = config.ppo.unroll_length, env.observation_size, env.action_size
     keys = jax.random.split(jax.random.PRNGKey(seed + 1), 4)
@@ -142,9 +153,122 @@ def bench_learn(env, config, num_envs: int, seed: int = 0) -> dict:
                 reward=jax.random.normal(keys[2], (steps, num_envs)),
                 done=(jax.random.uniform(keys[3], (steps, num_envs)) < 0.01).astype(jnp.float32))
     learn = jax.jit(lambda state, data, rng: trainer.learn(state, data, data["obs"][-1], rng)[0])
-    seconds = _timed(learn, state, data, jax.random.PRNGKey(2))
+    return learn, (state, data, jax.random.PRNGKey(2)), trainer
+
+
+def bench_learn(env, config, num_envs: int, seed: int = 0) -> dict:
+    """Seconds of the learning step alone on a random rollout of a training iteration's shape:
+    how much of (c) is not simulation."""
+    learn, args, trainer = _learn_call(env, config, num_envs, seed)
+    seconds = _timed(learn, *args)
     return {"learn_seconds_per_iteration": seconds,
             "learn_samples_per_s": trainer.steps_per_iteration / seconds}
+
+
+# Op-name patterns of the profile's categories, in order; the first that matches names the kind.
+OP_KINDS = (("matmul", ("gemm", "cublas", "cutlass", "xmma", "wgmma", "matmul", "dot")),
+            ("custom_call", ("custom-call", "custom_call")),
+            ("copy", ("memcpy", "memset", "copy", "transpose")),
+            ("gather_scatter", ("gather", "scatter", "dynamic-slice", "dynamic_slice",
+                                "dynamic-update", "dynamic_update")),
+            ("sort", ("sort",)),
+            ("reduce", ("reduce",)),
+            ("fusion", ("fusion",)))
+
+
+def op_kind(name: str) -> str:
+    """The category of a traced op or kernel by its name (`OP_KINDS`), "other" if none."""
+    lower = name.lower()
+    return next((kind for kind, parts in OP_KINDS if any(p in lower for p in parts)), "other")
+
+
+def _busy_time(intervals) -> float:
+    """The length of the union of [start, end) intervals (nested events count once)."""
+    busy, end = 0.0, -float("inf")
+    for start, stop in sorted(intervals):
+        if stop > end:
+            busy += stop - max(start, end)
+            end = stop
+    return busy
+
+
+def _self_times(line) -> list[float]:
+    """Each event's duration less that of the events nested in it (same timeline), in order."""
+    order = sorted(range(len(line)), key=lambda i: (line[i]["ts"], -line[i]["dur"]))
+    own = [float(e["dur"]) for e in line]
+    stack: list[int] = []
+    for i in order:
+        start = line[i]["ts"]
+        while stack and line[stack[-1]]["ts"] + line[stack[-1]]["dur"] <= start:
+            stack.pop()
+        if stack:
+            own[stack[-1]] -= line[i]["dur"]
+        stack.append(i)
+    return own
+
+
+def summarize_trace(events, top: int = 25, lines: int = 6) -> list[dict]:
+    """Per timeline of a Chrome/Perfetto trace (`traceEvents`): its busy seconds (the union of its
+    events), and the `top` event names by summed self time (nested events subtracted) with their
+    count, share of the busy time and kind (`op_kind`), summed per kind as well. `lines`
+    timelines: the device's (on a GPU its streams, whose events are the kernels) busiest first,
+    then the host's with the most time in named ops (fusions, copies, ...), Python's last."""
+    process = {e["pid"]: e["args"]["name"] for e in events
+               if e.get("ph") == "M" and e.get("name") == "process_name"}
+    thread = {(e["pid"], e["tid"]): e["args"]["name"] for e in events
+              if e.get("ph") == "M" and e.get("name") == "thread_name"}
+    per_line: dict = {}
+    for e in events:
+        if e.get("ph") == "X" and "dur" in e:
+            per_line.setdefault((e["pid"], e["tid"]), []).append(e)
+    out = []
+    for key, line in per_line.items():
+        busy = _busy_time((e["ts"], e["ts"] + e["dur"]) for e in line) / 1e6
+        by_name: dict = {}
+        for e, own in zip(line, _self_times(line)):
+            seconds, count = by_name.get(e["name"], (0.0, 0))
+            by_name[e["name"]] = (seconds + own / 1e6, count + 1)
+        kinds: dict = {}
+        for name, (seconds, _) in by_name.items():
+            kinds[op_kind(name)] = kinds.get(op_kind(name), 0.0) + seconds
+        ranked = sorted(by_name.items(), key=lambda item: -item[1][0])[:top]
+        out.append(dict(
+            process=process.get(key[0], str(key[0])), thread=thread.get(key, str(key[1])),
+            busy_seconds=busy, events=len(line),
+            summed_seconds_by_kind=dict(sorted(kinds.items(), key=lambda item: -item[1])),
+            top=[dict(name=name, kind=op_kind(name), seconds=seconds, count=count,
+                      share_of_busy=seconds / busy if busy else 0.0)
+                 for name, (seconds, count) in ranked]))
+
+    def rank(row):
+        on_device = "/device:" in row["process"]
+        named = sum(v for k, v in row["summed_seconds_by_kind"].items() if k != "other")
+        return (not on_device, row["thread"] == "python",
+                -(row["busy_seconds"] if on_device else named))
+    return sorted(out, key=rank)[:lines]
+
+
+def profile_call(fn, args, top: int = 25) -> dict:
+    """Traces one call of a compiled `fn` (after a warm-up call) with the JAX profiler and
+    summarizes its trace (`summarize_trace`), with the call's wall seconds."""
+    import glob
+    import gzip
+    import tempfile
+
+    jax.block_until_ready(fn(*args))
+    with tempfile.TemporaryDirectory() as trace_dir:
+        with jax.profiler.trace(trace_dir, create_perfetto_trace=True):
+            start = time.perf_counter()
+            jax.block_until_ready(fn(*args))
+            seconds = time.perf_counter() - start
+        paths = glob.glob(f"{trace_dir}/**/perfetto_trace.json.gz", recursive=True)
+        if not paths:
+            raise RuntimeError(f"the JAX profiler wrote no perfetto_trace.json.gz under "
+                               f"{trace_dir}")
+        with gzip.open(paths[0]) as f:
+            trace = json.load(f)
+    events = trace["traceEvents"] if isinstance(trace, dict) else trace
+    return {"call_seconds": seconds, "timelines": summarize_trace(events, top)}
 
 
 def apply_overrides(config: config_dict.ConfigDict, pairs) -> config_dict.ConfigDict:
@@ -185,7 +309,11 @@ def main(argv=None):
     parser.add_argument("--variants", nargs="+", metavar="KEY=VALUE[,KEY=VALUE]",
                         help="instead: time the bare physics of the config and of each variant")
     parser.add_argument("--learn", action="store_true",
-                        help="with --variants: time the learning step instead of the physics")
+                        help="with --variants or --profile: the learning step instead of the "
+                             "physics")
+    parser.add_argument("--profile", action="store_true",
+                        help="instead: trace one call of (a) (--steps steps) or, with --learn, of "
+                             "the learning step at --envs[0] envs and summarize where the time goes")
     parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("results/bench_env.json"))
     args = parser.parse_args(argv)
     from configs import se
@@ -205,6 +333,9 @@ def main(argv=None):
                    f"{config.terrain.resolution} m",
         "sim": config.sim.to_dict(), "overrides": args.set, "results": []}
     args.out.parent.mkdir(parents=True, exist_ok=True)
+    if args.profile:
+        return bench_profile(env, train_config, args.envs[0], args.steps, report, args.out,
+                             learn=args.learn)
     if args.scaling:
         return bench_scaling(env, train_config, args.envs[0], args.scaling, report, args.out)
     if args.variants:
@@ -223,6 +354,28 @@ def main(argv=None):
         report["results"].append(row)
         args.out.write_text(json.dumps(report, indent=2))  # after every size: partial runs count
     print(args.out)
+
+
+def bench_profile(env, config, num_envs: int, steps: int, report: dict, out: pathlib.Path,
+                  learn: bool = False):
+    """Where one call's time goes (`profile_call`): the learning step or `steps` steps of bare
+    physics at `num_envs` envs; prints the busiest timeline's top ops."""
+    if learn:
+        fn, args, _ = _learn_call(env, config, num_envs)
+    else:
+        fn, args, _ = _physics_call(env, num_envs, steps)
+    report.update(part="learn" if learn else "physics", num_envs=num_envs,
+                  steps=None if learn else steps, **profile_call(fn, args))
+    out.write_text(json.dumps(report, indent=2))
+    busiest = report["timelines"][0]
+    print(f"{report['part']} at {num_envs} envs: {report['call_seconds']:.3f} s traced; busiest "
+          f"timeline {busiest['process']} / {busiest['thread']}: {busiest['busy_seconds']:.3f} s")
+    print("  by kind: " + ", ".join(f"{kind} {seconds:.3f} s"
+                                    for kind, seconds in busiest["summed_seconds_by_kind"].items()))
+    for op in busiest["top"][:15]:
+        print(f"  {op['seconds']:8.4f} s {op['share_of_busy']:6.1%} x{op['count']:<5} "
+              f"{op['kind']:<14} {op['name'][:70]}")
+    print(out)
 
 
 def bench_scaling(env, config, envs_per_device: int, device_counts, report: dict,

@@ -61,3 +61,32 @@ def test_standing_check_refuses_a_cone_override_before_building_anything():
     standing_check = load_script("standing_check")
     with pytest.raises(ValueError, match="--cones"):
         standing_check.standing("elliptic", [1.0], 1, 0.1, overrides=["sim.cone=pyramidal"])
+
+
+def test_trace_summary_counts_self_time_and_puts_the_devices_streams_first():
+    meta = lambda ph_name, pid, tid, name: dict(ph="M", name=ph_name, pid=pid, tid=tid,
+                                                args=dict(name=name))
+    op = lambda pid, tid, name, ts, dur: dict(ph="X", pid=pid, tid=tid, name=name, ts=ts, dur=dur)
+    events = [meta("process_name", 1, 0, "/host:CPU"), meta("thread_name", 1, 7, "python"),
+              meta("thread_name", 1, 8, "worker"),
+              meta("process_name", 2, 0, "/device:GPU:0"), meta("thread_name", 2, 3, "Stream #13"),
+              op(1, 7, "block_until_ready", 0, 9_000_000),
+              # A wrapper holding two ops: its own time is what they leave.
+              op(1, 8, "Execute", 0, 1_000_000), op(1, 8, "loop_fusion", 100_000, 300_000),
+              op(1, 8, "copy.1", 500_000, 200_000),
+              op(2, 3, "sm90_xmma_gemm_tf32", 0, 400_000),
+              op(2, 3, "sm90_xmma_gemm_tf32", 500_000, 400_000),
+              op(2, 3, "input_reduce_fusion", 950_000, 50_000)]
+    device, host, python = bench.summarize_trace(events)
+    assert (device["process"], host["thread"], python["thread"]) == (
+        "/device:GPU:0", "worker", "python")
+    assert device["busy_seconds"] == pytest.approx(0.85)
+    assert device["top"][0] == dict(name="sm90_xmma_gemm_tf32", kind="matmul",
+                                    seconds=pytest.approx(0.8), count=2,
+                                    share_of_busy=pytest.approx(0.8 / 0.85))
+    assert device["summed_seconds_by_kind"] == {"matmul": pytest.approx(0.8),
+                                                "reduce": pytest.approx(0.05)}
+    assert host["busy_seconds"] == pytest.approx(1.0)
+    own = {row["name"]: row["seconds"] for row in host["top"]}
+    assert own == {"Execute": pytest.approx(0.5), "loop_fusion": pytest.approx(0.3),
+                   "copy.1": pytest.approx(0.2)}
