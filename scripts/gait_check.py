@@ -2,7 +2,8 @@
 
     python scripts/gait_check.py --ckpt DIR [--terrain stones_everywhere] [--level 0] [--robots 32]
                                  [--distance 3] [--set KEY=VALUE] [--sampled [--std-scale K]]
-                                 [--hide-pits] [--critic] [--symmetry] [--gaps] [--contacts]
+                                 [--hide-pits] [--critic] [--symmetry] [--gaps] [--crossing]
+                                 [--contacts]
 
 One episode per robot, as `evaluate.py` runs them (deterministic policy, noise and physics
 randomization on, pushes off), on one tile of `--terrain` (or flat ground, `flat`, to tell the gait
@@ -35,6 +36,9 @@ log-probabilities, so this is their clip fraction before any update.
 
 `--gaps` reports, per width of the first gap on the straight line from spawn to target, how many
 robots had such a gap and the share that reached the target: does the policy cross only narrow ones?
+`--crossing` splits the robots with a gap on that line into those that crossed it, fell before
+crossing and stayed, with each group's mean return: does crossing pay, as the policy does it? If
+it does not, a policy that stops at gaps is the rational answer to its rewards.
 
 `--contacts` reports the terrain contacts of the feet and the knee spheres (and of the shank capsules
 where `sim.shank_collision` is on, without the last figure): the share of robot-steps
@@ -86,9 +90,10 @@ def hide_pits(obs: jax.Array, scan: slice) -> jax.Array:
     return obs.at[:, scan].set(jnp.where(pit, median, heights))
 
 
-def first_gap_width(hmap, start: np.ndarray, target: np.ndarray, step: float = 0.01) -> np.ndarray:
-    """[B] width (m) of the first pit run (`tiles.PIT_THRESHOLD`) on the straight line from each
-    `start` [B, 2] to its `target` [B, 2], sampled every `step`; 0 where the line crosses none."""
+def first_gap(hmap, start: np.ndarray, target: np.ndarray, step: float = 0.01):
+    """The first pit run (`tiles.PIT_THRESHOLD`) on the straight line from each `start` [B, 2] to
+    its `target` [B, 2], sampled every `step`: its near edge's distance from `start` [B] and its
+    width [B] (m); width 0 (and near edge inf) where the line crosses none."""
     length = np.linalg.norm(target - start, axis=-1)
     ticks = np.arange(0.0, length.max() + step, step)
     points = start[:, None] + (target - start)[:, None] * (ticks / length[:, None])[..., None]
@@ -97,7 +102,45 @@ def first_gap_width(hmap, start: np.ndarray, target: np.ndarray, step: float = 0
     first = np.argmax(pit, axis=1)
     after = np.where(np.arange(len(ticks))[None] >= first[:, None], ~pit, False)
     end = np.where(after.any(axis=1), np.argmax(after, axis=1), len(ticks))
-    return np.where(pit.any(axis=1), (end - first) * step, 0.0)
+    found = pit.any(axis=1)
+    return np.where(found, first * step, np.inf), np.where(found, (end - first) * step, 0.0)
+
+
+def first_gap_width(hmap, start: np.ndarray, target: np.ndarray, step: float = 0.01) -> np.ndarray:
+    """[B] width (m) of the first pit run on the line from `start` to `target` (`first_gap`)."""
+    return first_gap(hmap, start, target, step)[1]
+
+
+# The base past a gap's far edge by this much (m) has its hind feet over the gap too: about half of
+# ANYmal D's 0.62 m between the front and hind hips.
+CROSSED_MARGIN = 0.3
+
+
+def crossing_report(along: np.ndarray, acting: np.ndarray, fell: np.ndarray, reached: np.ndarray,
+                    far_edge: np.ndarray, rewards: np.ndarray, discount: float) -> dict:
+    """Does crossing the first gap pay, as this policy does it? The robots whose line to the target
+    crosses a gap, in three groups: `crossed` (the base got `CROSSED_MARGIN` past the gap's far
+    edge), `fell_before_crossing` and `stayed` (alive at the end, not across); per group the
+    robots, the mean return of the episode (its env rewards summed, falls' penalty included) and
+    discounted from its start, and the share that reached the target.
+
+    `along` [T, B]: the base's distance from its spawn toward the target at each step; `acting`
+    [T, B] the steps of the first episode; `fell`, `reached` [B]; `far_edge` [B] the first gap's
+    far edge's distance from the spawn (inf where there is none); `rewards` [T, B].
+    """
+    has_gap = np.isfinite(far_edge)
+    crossed = np.any(acting & (along > far_edge[None] + CROSSED_MARGIN), axis=0) & has_gap
+    groups = {"crossed": crossed, "fell_before_crossing": has_gap & ~crossed & fell,
+              "stayed": has_gap & ~crossed & ~fell}
+    summed = np.sum(np.where(acting, rewards, 0.0), axis=0)
+    discounted = discounted_returns(rewards, acting, discount)[0]
+    report = {}
+    for name, mine in groups.items():
+        report[name] = {"robots": int(mine.sum()),
+                        "return": float(summed[mine].mean()) if mine.any() else None,
+                        "discounted_return": float(discounted[mine].mean()) if mine.any() else None,
+                        "reached": float(reached[mine].mean()) if mine.any() else None}
+    return report
 
 
 def gap_report(widths: np.ndarray, reached: np.ndarray, edges=(0.04, 0.08, 0.12)) -> dict:
@@ -243,6 +286,9 @@ def main(argv=None):
     parser.add_argument("--symmetry", action="store_true", help="also report the actor's asymmetry")
     parser.add_argument("--gaps", action="store_true",
                         help="also report the first gap on each robot's line to its target")
+    parser.add_argument("--crossing", action="store_true",
+                        help="also report the returns of the robots that crossed the first gap, "
+                             "fell before it or stayed")
     parser.add_argument("--contacts", action="store_true",
                         help="also report the feet's, knees' (and shanks') terrain contacts")
     parser.add_argument("--moved", type=float, nargs="+", default=[0.0, 0.5, 1.0, 2.0, 4.0],
@@ -327,8 +373,15 @@ def main(argv=None):
                                              float(config.ppo.clip_epsilon))
     if args.contacts:
         report["contacts"] = contact_report(env, rows)
+    if args.gaps or args.crossing:
+        near, width = first_gap(env.hmap, start, target)
     if args.gaps:
-        report["first_gap_width_m"] = gap_report(first_gap_width(env.hmap, start, target), reached)
+        report["first_gap_width_m"] = gap_report(width, reached)
+    if args.crossing:
+        along = np.sum((rows["xy"] - start[None]) * direction[None], axis=-1)
+        report["first_gap_crossing"] = crossing_report(
+            along, np.asarray(rows["acting"]), ~alive[-1], reached, near + width,
+            np.asarray(rows["reward"]), float(config.ppo.discount))
     print(json.dumps(report, indent=1))
     return report
 

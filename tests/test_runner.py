@@ -223,6 +223,20 @@ def test_a_loaded_policy_samples_only_when_asked_and_the_gait_check_diagnostics(
     target = np.array([[0.2, 0.1], [0.06, 0.02], [0.12, 0.1]])
     widths = gait_check.first_gap_width(hmap, start, target)
     np.testing.assert_allclose(widths, [0.06, 0.0, 0.03], atol=0.011)
+    near, _ = gait_check.first_gap(hmap, start, target)
+    np.testing.assert_allclose(near, [0.08, np.inf, 0.08], atol=0.011)
+    # Who crossed the first gap (far edge 1 m out; robot 3 has none), and their returns.
+    along = np.array([[0.2, 0.5, 0.1, 2.0], [1.4, 0.9, 0.2, 2.0], [1.0, 0.9, 0.3, 2.0]])
+    acting = np.array([[1, 1, 1, 1], [1, 1, 1, 1], [1, 1, 0, 1]], bool)
+    rewards = np.array([[1.0, 1.0, 1.0, 5.0], [2.0, 0.0, -50.0, 5.0], [3.0, 1.0, 9.0, 5.0]])
+    fell = np.array([False, False, True, False])
+    crossing = gait_check.crossing_report(along, acting, fell, np.array([True, False, False, True]),
+                                          np.array([1.0, 1.0, 1.0, np.inf]), rewards, 0.5)
+    assert crossing["crossed"] == {"robots": 1, "return": 6.0, "discounted_return": 2.75,
+                                   "reached": 1.0}
+    assert crossing["stayed"] == {"robots": 1, "return": 2.0, "discounted_return": 1.25,
+                                  "reached": 0.0}
+    assert crossing["fell_before_crossing"]["return"] == -49.0
     report = gait_check.gap_report(np.array([0.01, 0.05, 0.06, 0.2]), np.array([1, 0, 1, 0], bool))
     assert report["<0.04"] == {"robots": 1, "reached": 1.0}
     assert report["0.04-0.08"] == {"robots": 2, "reached": 0.5}
