@@ -207,12 +207,13 @@ def _self_times(line) -> list[float]:
     return own
 
 
-def summarize_trace(events, top: int = 25, lines: int = 6) -> list[dict]:
+def summarize_trace(events, top: int = 25, lines: int = 8) -> list[dict]:
     """Per timeline of a Chrome/Perfetto trace (`traceEvents`): its busy seconds (the union of its
     events), and the `top` event names by summed self time (nested events subtracted) with their
     count, share of the busy time and kind (`op_kind`), summed per kind as well. `lines`
-    timelines: the device's (on a GPU its streams, whose events are the kernels) busiest first,
-    then the host's with the most time in named ops (fusions, copies, ...), Python's last."""
+    timelines: the device's (on a GPU its streams, whose events are the kernels) with the most
+    events first, then the host's with the most time in named ops (fusions, copies, ...), Python's
+    last."""
     process = {e["pid"]: e["args"]["name"] for e in events
                if e.get("ph") == "M" and e.get("name") == "process_name"}
     thread = {(e["pid"], e["tid"]): e["args"]["name"] for e in events
@@ -241,10 +242,10 @@ def summarize_trace(events, top: int = 25, lines: int = 6) -> list[dict]:
                  for name, (seconds, count) in ranked]))
 
     def rank(row):
+        # A GPU's stream of kernels has the most events; its "XLA Modules" line has one per call.
         on_device = "/device:" in row["process"]
         named = sum(v for k, v in row["summed_seconds_by_kind"].items() if k != "other")
-        return (not on_device, row["thread"] == "python",
-                -(row["busy_seconds"] if on_device else named))
+        return (not on_device, row["thread"] == "python", -(row["events"] if on_device else named))
     return sorted(out, key=rank)[:lines]
 
 
@@ -359,7 +360,7 @@ def main(argv=None):
 def bench_profile(env, config, num_envs: int, steps: int, report: dict, out: pathlib.Path,
                   learn: bool = False):
     """Where one call's time goes (`profile_call`): the learning step or `steps` steps of bare
-    physics at `num_envs` envs; prints the busiest timeline's top ops."""
+    physics at `num_envs` envs; prints the first timeline's top ops (on a GPU, its kernels)."""
     if learn:
         fn, args, _ = _learn_call(env, config, num_envs)
     else:
@@ -368,8 +369,9 @@ def bench_profile(env, config, num_envs: int, steps: int, report: dict, out: pat
                   steps=None if learn else steps, **profile_call(fn, args))
     out.write_text(json.dumps(report, indent=2))
     busiest = report["timelines"][0]
-    print(f"{report['part']} at {num_envs} envs: {report['call_seconds']:.3f} s traced; busiest "
-          f"timeline {busiest['process']} / {busiest['thread']}: {busiest['busy_seconds']:.3f} s")
+    print(f"{report['part']} at {num_envs} envs: {report['call_seconds']:.3f} s traced; timeline "
+          f"{busiest['process']} / {busiest['thread']}: {busiest['busy_seconds']:.3f} s busy, "
+          f"{busiest['events']} events")
     print("  by kind: " + ", ".join(f"{kind} {seconds:.3f} s"
                                     for kind, seconds in busiest["summed_seconds_by_kind"].items()))
     for op in busiest["top"][:15]:
