@@ -5,7 +5,7 @@
     python bench.py --train --envs 8192 --set env.sim.ls_iterations=4 --out results/v.json  # a variant
     python bench.py --envs 4096 --variants env.sim.iterations=3 env.sim.iterations=2,env.sim.ls_iterations=4
     python bench.py --envs 4096 --learn --variants ppo.matmul_precision=tensorfloat32
-    python bench.py --envs 4096 --learn --profile --out results/profile_learn.json
+    python bench.py --envs 4096 --learn --profile --out results/profile_learn.json   # or --train
 
 (a) `physics`: `decimation` x `mjx.step` per env step, under the PD law holding the default pose,
     vmapped over the batch: what one control step of simulation costs with nothing else.
@@ -20,9 +20,10 @@
     with the rate over the first: solver settings compared in one process on one GPU. With
     `--learn`, the learning step alone (RND, GAE, the augmented epochs) on a random rollout
     instead: e.g. matmul precisions.
-(f) `--profile`: where the time of one call of (a) (or with `--learn`, of the learning step) goes:
-    the JAX profiler's trace summarized per timeline (on a GPU, per stream: kernels) as the ops
-    with the most time, their counts and kinds (matmul, copy, gather/scatter, fusion, ...).
+(f) `--profile`: where the time of one call of (a) goes (with `--learn` of the learning step,
+    with `--train` of a whole training iteration): the JAX profiler's trace summarized per
+    timeline (on a GPU, per stream: kernels) as the ops with the most time, their counts and
+    kinds (matmul, copy, gather/scatter, fusion, ...).
 
 Both start from the env's reset states on the Stones-Everywhere grid and run `--steps` steps inside
 one `jax.lax.scan`; the time excludes compilation (one warm-up call first). `--set KEY=VALUE`
@@ -117,12 +118,19 @@ def _trainer(env, config, num_envs: int, seed: int, num_devices: int = 1):
     return trainer, trainer.place(trainer.init(jax.random.PRNGKey(seed)))
 
 
+def _train_call(env, config, num_envs: int, seed: int = 0, num_devices: int = 1):
+    """(c) as a compiled call (`Trainer.iteration`: rollout, RND, GAE, the augmented epochs), its
+    arguments (the initial training state, the envs' reset states, a key) and the trainer."""
+    trainer, state = _trainer(env, config, num_envs, seed, num_devices)
+    env_state = trainer.reset_envs(jax.random.PRNGKey(seed + 1))
+    return trainer.iteration, (state, env_state, jax.random.PRNGKey(2)), trainer
+
+
 def bench_train(env, config, num_envs: int, num_devices: int = 1, seed: int = 0) -> dict:
     """Env-steps/s of whole training iterations (the second and third, after compilation), the
     envs split over `num_devices` devices."""
-    trainer, state = _trainer(env, config, num_envs, seed, num_devices)
-    env_state = trainer.reset_envs(jax.random.PRNGKey(seed + 1))
-    state, env_state, _ = trainer.iteration(state, env_state, jax.random.PRNGKey(2))
+    iteration, args, trainer = _train_call(env, config, num_envs, seed, num_devices)
+    state, env_state, _ = iteration(*args)
     jax.block_until_ready(state)
     start = time.perf_counter()
     for i in range(2):
@@ -313,8 +321,9 @@ def main(argv=None):
                         help="with --variants or --profile: the learning step instead of the "
                              "physics")
     parser.add_argument("--profile", action="store_true",
-                        help="instead: trace one call of (a) (--steps steps) or, with --learn, of "
-                             "the learning step at --envs[0] envs and summarize where the time goes")
+                        help="instead: trace one call of (a) (--steps steps), with --learn of the "
+                             "learning step, with --train of a whole training iteration, at "
+                             "--envs[0] envs, and summarize where the time goes")
     parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("results/bench_env.json"))
     args = parser.parse_args(argv)
     from configs import se
@@ -335,8 +344,8 @@ def main(argv=None):
         "sim": config.sim.to_dict(), "overrides": args.set, "results": []}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     if args.profile:
-        return bench_profile(env, train_config, args.envs[0], args.steps, report, args.out,
-                             learn=args.learn)
+        part = "train" if args.train else "learn" if args.learn else "physics"
+        return bench_profile(env, train_config, args.envs[0], args.steps, report, args.out, part)
     if args.scaling:
         return bench_scaling(env, train_config, args.envs[0], args.scaling, report, args.out)
     if args.variants:
@@ -358,15 +367,18 @@ def main(argv=None):
 
 
 def bench_profile(env, config, num_envs: int, steps: int, report: dict, out: pathlib.Path,
-                  learn: bool = False):
-    """Where one call's time goes (`profile_call`): the learning step or `steps` steps of bare
-    physics at `num_envs` envs; prints the first timeline's top ops (on a GPU, its kernels)."""
-    if learn:
+                  part: str = "physics"):
+    """Where one call's time goes (`profile_call`) at `num_envs` envs: `part` "physics" (`steps`
+    steps of bare physics), "learn" (the learning step) or "train" (a whole training iteration);
+    prints the first timeline's top ops (on a GPU, its kernels)."""
+    if part == "train":
+        fn, args, _ = _train_call(env, config, num_envs)
+    elif part == "learn":
         fn, args, _ = _learn_call(env, config, num_envs)
     else:
         fn, args, _ = _physics_call(env, num_envs, steps)
-    report.update(part="learn" if learn else "physics", num_envs=num_envs,
-                  steps=None if learn else steps, **profile_call(fn, args))
+    report.update(part=part, num_envs=num_envs, steps=steps if part == "physics" else None,
+                  **profile_call(fn, args))
     out.write_text(json.dumps(report, indent=2))
     busiest = report["timelines"][0]
     print(f"{report['part']} at {num_envs} envs: {report['call_seconds']:.3f} s traced; timeline "

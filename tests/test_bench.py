@@ -57,6 +57,23 @@ def test_learn_variants_write_one_row_per_variant_with_the_rate_over_the_first(t
     assert rows[0]["over_first"] == 1.0
 
 
+def test_the_profile_of_the_learning_step_lists_its_ops(tmp_path, capsys):
+    import json
+
+    out = tmp_path / "profile.json"
+    tiny = ["env.terrain.levels=(0,)", "env.terrain.num_variants=1", "env.terrain.tile_size=4.0",
+            "ppo.unroll_length=4", "ppo.policy_hidden_sizes=(16,)", "ppo.value_hidden_sizes=(16,)"]
+    bench.main(["--envs", "8", "--learn", "--profile", "--out", str(out)]
+               + [arg for pair in tiny for arg in ("--set", pair)])
+    report = json.loads(out.read_text())
+    assert report["part"] == "learn" and report["num_envs"] == 8 and report["call_seconds"] > 0
+    first = report["timelines"][0]
+    assert first["thread"] != "python" and first["busy_seconds"] > 0
+    assert sum(op["seconds"] for op in first["top"]) <= first["busy_seconds"] * 1.001
+    assert any(op["kind"] != "other" for op in first["top"])
+    assert "learn at 8 envs" in capsys.readouterr().out
+
+
 def test_standing_check_refuses_a_cone_override_before_building_anything():
     standing_check = load_script("standing_check")
     with pytest.raises(ValueError, match="--cones"):
