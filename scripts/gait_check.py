@@ -111,8 +111,8 @@ def first_gap_width(hmap, start: np.ndarray, target: np.ndarray, step: float = 0
     return first_gap(hmap, start, target, step)[1]
 
 
-# The base past a gap's far edge by this much (m) has its hind feet over the gap too: about half of
-# ANYmal D's 0.62 m between the front and hind hips.
+# The base this far (m) past a gap's far edge has its hind hips (HAA joints 0.304 m behind it) past
+# the edge too, so its hind feet are over the gap or beyond.
 CROSSED_MARGIN = 0.3
 
 
