@@ -63,8 +63,9 @@ def _timed(fn, *args, repeats: int = 2) -> float:
 
 
 def _physics_call(env, num_envs: int, steps: int, seed: int = 0):
-    """(a) as a compiled call and its argument: `steps` control steps of bare physics (`decimation`
-    x `mjx.step` under the PD law holding the default pose) from the reset states."""
+    """(a) as a compiled call, its arguments and the envs' reset states (`bench_env` steps them too):
+    `steps` control steps of bare physics (`decimation` x `mjx.step` under the PD law holding the
+    default pose) from the reset states."""
     states = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(seed), num_envs))
     c = env.config
     target = jnp.asarray(anymal_d.DEFAULT_JOINT_POS)
@@ -237,15 +238,16 @@ def summarize_trace(events, top: int = 25, lines: int = 8) -> list[dict]:
         for e, own in zip(line, _self_times(line)):
             seconds, count = by_name.get(e["name"], (0.0, 0))
             by_name[e["name"]] = (seconds + own / 1e6, count + 1)
+        kind = {name: op_kind(name) for name in by_name}
         kinds: dict = {}
         for name, (seconds, _) in by_name.items():
-            kinds[op_kind(name)] = kinds.get(op_kind(name), 0.0) + seconds
+            kinds[kind[name]] = kinds.get(kind[name], 0.0) + seconds
         ranked = sorted(by_name.items(), key=lambda item: -item[1][0])[:top]
         out.append(dict(
             process=process.get(key[0], str(key[0])), thread=thread.get(key, str(key[1])),
             busy_seconds=busy, events=len(line),
             summed_seconds_by_kind=dict(sorted(kinds.items(), key=lambda item: -item[1])),
-            top=[dict(name=name, kind=op_kind(name), seconds=seconds, count=count,
+            top=[dict(name=name, kind=kind[name], seconds=seconds, count=count,
                       share_of_busy=seconds / busy if busy else 0.0)
                  for name, (seconds, count) in ranked]))
 

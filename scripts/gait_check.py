@@ -106,11 +106,6 @@ def first_gap(hmap, start: np.ndarray, target: np.ndarray, step: float = 0.01):
     return np.where(found, first * step, np.inf), np.where(found, (end - first) * step, 0.0)
 
 
-def first_gap_width(hmap, start: np.ndarray, target: np.ndarray, step: float = 0.01) -> np.ndarray:
-    """[B] width (m) of the first pit run on the line from `start` to `target` (`first_gap`)."""
-    return first_gap(hmap, start, target, step)[1]
-
-
 # The base this far (m) past a gap's far edge has its hind hips (HAA joints 0.304 m behind it) past
 # the edge too, so its hind feet are over the gap or beyond.
 CROSSED_MARGIN = 0.3

@@ -9,6 +9,12 @@ import bench
 from configs import se
 from tests.conftest import load_script
 
+# `--set` arguments for a config small enough to compile bench.py's learning step in seconds.
+TINY_SETS = [arg for pair in ("env.terrain.levels=(0,)", "env.terrain.num_variants=1",
+                              "env.terrain.tile_size=4.0", "ppo.unroll_length=4",
+                              "ppo.policy_hidden_sizes=(16,)", "ppo.value_hidden_sizes=(16,)")
+             for arg in ("--set", pair)]
+
 
 def test_overrides_set_values_and_refuse_unknown_keys_and_wrong_types():
     config = bench.apply_overrides(se.get_config(), ["env.sim.iterations=2", "ppo.num_epochs=3",
@@ -47,10 +53,8 @@ def test_learn_variants_write_one_row_per_variant_with_the_rate_over_the_first(t
     import json
 
     out = tmp_path / "learn.json"
-    tiny = ["env.terrain.levels=(0,)", "env.terrain.num_variants=1", "env.terrain.tile_size=4.0",
-            "ppo.unroll_length=4", "ppo.policy_hidden_sizes=(16,)", "ppo.value_hidden_sizes=(16,)"]
     bench.main(["--envs", "8", "--learn", "--variants", "ppo.matmul_precision=bfloat16",
-                "--out", str(out)] + [arg for pair in tiny for arg in ("--set", pair)])
+                "--out", str(out)] + TINY_SETS)
     rows = json.loads(out.read_text())["results"]
     assert [r["variant"] for r in rows] == [[], ["ppo.matmul_precision=bfloat16"]]
     assert all(r["num_envs"] == 8 and r["learn_samples_per_s"] > 0 for r in rows)
@@ -61,10 +65,8 @@ def test_the_profile_of_the_learning_step_lists_its_ops(tmp_path, capsys):
     import json
 
     out = tmp_path / "profile.json"
-    tiny = ["env.terrain.levels=(0,)", "env.terrain.num_variants=1", "env.terrain.tile_size=4.0",
-            "ppo.unroll_length=4", "ppo.policy_hidden_sizes=(16,)", "ppo.value_hidden_sizes=(16,)"]
     bench.main(["--envs", "8", "--learn", "--profile", "--out", str(out)]
-               + [arg for pair in tiny for arg in ("--set", pair)])
+               + TINY_SETS)
     report = json.loads(out.read_text())
     assert report["part"] == "learn" and report["num_envs"] == 8 and report["call_seconds"] > 0
     first = report["timelines"][0]

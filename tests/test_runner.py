@@ -221,9 +221,8 @@ def test_a_loaded_policy_samples_only_when_asked_and_the_gait_check_diagnostics(
     hmap = terrain_scan.HeightMap(jnp.asarray(ground), jnp.zeros(2), 0.02)
     start = np.array([[0.02, 0.1], [0.02, 0.02], [0.02, 0.1]])
     target = np.array([[0.2, 0.1], [0.06, 0.02], [0.12, 0.1]])
-    widths = gait_check.first_gap_width(hmap, start, target)
+    near, widths = gait_check.first_gap(hmap, start, target)
     np.testing.assert_allclose(widths, [0.06, 0.0, 0.03], atol=0.011)
-    near, _ = gait_check.first_gap(hmap, start, target)
     np.testing.assert_allclose(near, [0.08, np.inf, 0.08], atol=0.011)
     # Who crossed the first gap (far edge 1 m out; robot 3 has none), and their returns.
     along = np.array([[0.2, 0.5, 0.1, 2.0], [1.4, 0.9, 0.2, 2.0], [1.0, 0.9, 0.3, 2.0]])
