@@ -23,7 +23,7 @@
 (f) `--profile`: where the time of one call of (a) goes (with `--learn` of the learning step,
     with `--train` of a whole training iteration): the JAX profiler's trace summarized per
     timeline (on a GPU, per stream: kernels) as the ops with the most time, their counts and
-    kinds (matmul, copy, gather/scatter, fusion, ...).
+    kinds (matmul, copy, gather/scatter, fusion, ...); the raw trace beside `--out`.
 
 Both start from the env's reset states on the Stones-Everywhere grid and run `--steps` steps inside
 one `jax.lax.scan`; the time excludes compilation (one warm-up call first). `--set KEY=VALUE`
@@ -202,17 +202,27 @@ def _busy_time(intervals) -> float:
 
 
 def _self_times(line) -> list[float]:
-    """Each event's duration less that of the events nested in it (same timeline), in order."""
+    """Each event's own time on its timeline, in order: every instant goes to the innermost event
+    running then (the one that started last), so nested events are subtracted from their parent,
+    two that overlap without nesting (a GPU stream's kernels may, by a few microseconds) share
+    their overlap instead of both claiming it, and the own times sum to the busy time."""
+    import heapq
+
     order = sorted(range(len(line)), key=lambda i: (line[i]["ts"], -line[i]["dur"]))
-    own = [float(e["dur"]) for e in line]
-    stack: list[int] = []
-    for i in order:
-        start = line[i]["ts"]
-        while stack and line[stack[-1]]["ts"] + line[stack[-1]]["dur"] <= start:
-            stack.pop()
-        if stack:
-            own[stack[-1]] -= line[i]["dur"]
-        stack.append(i)
+    ends = [line[i]["ts"] + line[i]["dur"] for i in range(len(line))]
+    times = sorted({t for e, end in zip(line, ends) for t in (e["ts"], end)})
+    own = [0.0] * len(line)
+    running: list = []  # heap of (-start, end, index): the innermost running event on top
+    nxt = 0
+    for start, stop in zip(times, times[1:]):
+        while nxt < len(order) and line[order[nxt]]["ts"] <= start:
+            i = order[nxt]
+            heapq.heappush(running, (-line[i]["ts"], ends[i], i))
+            nxt += 1
+        while running and running[0][1] <= start:
+            heapq.heappop(running)
+        if running:
+            own[running[0][2]] += stop - start
     return own
 
 
@@ -259,11 +269,13 @@ def summarize_trace(events, top: int = 25, lines: int = 8) -> list[dict]:
     return sorted(out, key=rank)[:lines]
 
 
-def profile_call(fn, args, top: int = 25) -> dict:
+def profile_call(fn, args, top: int = 25, keep_trace: pathlib.Path | None = None) -> dict:
     """Traces one call of a compiled `fn` (after a warm-up call) with the JAX profiler and
-    summarizes its trace (`summarize_trace`), with the call's wall seconds."""
+    summarizes its trace (`summarize_trace`), with the call's wall seconds. `keep_trace`: where to
+    copy the gzipped Perfetto trace, to summarize again (`summarize_trace`) or open in Perfetto."""
     import glob
     import gzip
+    import shutil
     import tempfile
 
     jax.block_until_ready(fn(*args))
@@ -276,6 +288,8 @@ def profile_call(fn, args, top: int = 25) -> dict:
         if not paths:
             raise RuntimeError(f"the JAX profiler wrote no perfetto_trace.json.gz under "
                                f"{trace_dir}")
+        if keep_trace is not None:
+            shutil.copyfile(paths[0], keep_trace)
         with gzip.open(paths[0]) as f:
             trace = json.load(f)
     events = trace["traceEvents"] if isinstance(trace, dict) else trace
@@ -372,15 +386,17 @@ def bench_profile(env, config, num_envs: int, steps: int, report: dict, out: pat
                   part: str = "physics"):
     """Where one call's time goes (`profile_call`) at `num_envs` envs: `part` "physics" (`steps`
     steps of bare physics), "learn" (the learning step) or "train" (a whole training iteration);
-    prints the first timeline's top ops (on a GPU, its kernels)."""
+    prints the first timeline's top ops (on a GPU, its kernels). The raw trace goes beside `out`
+    as `<stem>.trace.json.gz`."""
     if part == "train":
         fn, args, _ = _train_call(env, config, num_envs)
     elif part == "learn":
         fn, args, _ = _learn_call(env, config, num_envs)
     else:
         fn, args, _ = _physics_call(env, num_envs, steps)
+    trace = out.with_name(out.stem + ".trace.json.gz")
     report.update(part=part, num_envs=num_envs, steps=steps if part == "physics" else None,
-                  **profile_call(fn, args))
+                  trace=trace.name, **profile_call(fn, args, keep_trace=trace))
     out.write_text(json.dumps(report, indent=2))
     busiest = report["timelines"][0]
     print(f"{report['part']} at {num_envs} envs: {report['call_seconds']:.3f} s traced; timeline "

@@ -3,7 +3,7 @@
     python scripts/gait_check.py --ckpt DIR [--terrain stones_everywhere] [--level 0] [--robots 32]
                                  [--distance 3] [--set KEY=VALUE] [--sampled [--std-scale K]]
                                  [--hide-pits] [--critic] [--symmetry] [--gaps] [--crossing]
-                                 [--contacts]
+                                 [--contacts] [--steps]
 
 One episode per robot, as `evaluate.py` runs them (deterministic policy, noise and physics
 randomization on, pushes off), on one tile of `--terrain` (or flat ground, `flat`, to tell the gait
@@ -45,6 +45,10 @@ where `sim.shank_collision` is on, without the last figure): the share of robot-
 with one, their depths, and the share of them that no terrain point can make: the sphere's lowest
 point above the highest terrain under its disk (heights sampled every 1 cm). MJX's own collider
 (`--set sim.sphere_heightfield=mjx`) makes such contacts by the edges of stones.
+
+`--steps` reports the footsteps (`footstep_report`): duty factor, touchdowns per foot and second,
+step length, swing apex and time, and slip in stance. A gait whose steps are shorter than a gap
+puts a foot into it unless it places its feet.
 """
 
 from __future__ import annotations
@@ -212,14 +216,76 @@ def symmetry_report(trainer, training, env, obs, rng, clip_epsilon: float) -> di
     return jax.tree_util.tree_map(float, jax.device_get(per_mirror(obs, rng)))
 
 
-def unreachable(hmap, centres: jax.Array, radius: float, step: float = 0.01) -> jax.Array:
-    """[...] bool: spheres of `radius` at `centres` [..., 3] whose lowest point lies above the
-    highest terrain under their disk (sampled every `step`), so that nothing can touch them."""
+def clearance(hmap, centres: jax.Array, radius: float, step: float = 0.01) -> jax.Array:
+    """[...] m: the lowest point of spheres of `radius` at `centres` [..., 3] above the highest
+    terrain under their disk (heights sampled every `step`); <= 0 where they touch it."""
     ticks = np.arange(-radius, radius + 1e-9, step)
     offsets = np.stack(np.meshgrid(ticks, ticks), axis=-1).reshape(-1, 2)
     offsets = jnp.asarray(offsets[np.linalg.norm(offsets, axis=1) <= radius], jnp.float32)
     highest = jnp.max(terrain_scan.height_at(hmap, centres[..., None, :2] + offsets), axis=-1)
-    return centres[..., 2] - radius > highest + 1e-3
+    return centres[..., 2] - radius - highest
+
+
+def unreachable(hmap, centres: jax.Array, radius: float, step: float = 0.01) -> jax.Array:
+    """[...] bool: spheres that no terrain point under them can touch (`clearance` > 1 mm)."""
+    return clearance(hmap, centres, radius, step) > 1e-3
+
+
+# A foot is in stance while its sphere is this close to the terrain under it: MJX's soft contacts
+# let a loaded foot sink a few mm, and a foot lifted more than 1 cm carries no weight.
+STANCE_CLEARANCE = 0.01  # m
+
+
+def _runs(flags: np.ndarray) -> list[tuple[int, int]]:
+    """[(start, stop)] of the runs of True in a 1-D bool array."""
+    edges = np.diff(np.concatenate([[0], flags.astype(np.int8), [0]]))
+    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)))
+
+
+def footstep_report(feet_xyz: np.ndarray, feet_clearance: np.ndarray, alive: np.ndarray,
+                    dt: float) -> dict:
+    """The gait's footsteps, over all feet and robots.
+
+    Args:
+      feet_xyz: [T, B, 4, 3] foot sphere centres, world frame, m.
+      feet_clearance: [T, B, 4] `clearance` of the feet, m.
+      alive: [T, B] bool, the state still in the robot's first episode (False from the step that
+        ended it on: `env.step` has reset it there).
+      dt: control step, s.
+
+    Returns the duty factor (share of alive foot-steps in stance) and the touchdowns per foot and
+    second; and, over the complete swings (stance before and after, robot alive throughout), the
+    median and 90th percentile of the step length (horizontal distance from lift-off to touchdown),
+    of the apex (highest foot centre above its height at lift-off) and of the swing time; and the
+    mean horizontal foot speed in stance (slip).
+    """
+    stance = feet_clearance < STANCE_CLEARANCE
+    alive_feet = np.broadcast_to(alive[..., None], stance.shape)
+    speed = np.linalg.norm(np.diff(feet_xyz[..., :2], axis=0), axis=-1) / dt  # [T-1, B, 4]
+    slipping = stance[1:] & stance[:-1] & alive_feet[1:]
+    lengths, apexes, swing_times, touchdowns = [], [], [], 0
+    for b in range(stance.shape[1]):
+        steps = int(alive[:, b].sum())  # the first episode's steps come first
+        for f in range(stance.shape[2]):
+            for start, stop in _runs(~stance[:steps, b, f]):
+                if start == 0 or stop == steps:  # the swing began before or ends after the record
+                    continue
+                touchdowns += 1
+                lift, land = feet_xyz[start - 1, b, f], feet_xyz[stop, b, f]
+                lengths.append(np.linalg.norm(land[:2] - lift[:2]))
+                apexes.append(np.max(feet_xyz[start:stop, b, f, 2]) - lift[2])
+                swing_times.append((stop - start) * dt)
+
+    def quantiles(values):
+        return [float(q) for q in np.percentile(values, [50, 90])] if values else []
+
+    return {"duty_factor": float(stance[alive_feet].mean()),
+            "touchdowns_per_foot_second": float(touchdowns / max(alive_feet.sum() * dt, 1e-9)),
+            "swings": touchdowns,
+            "step_length_m_p50_p90": quantiles(lengths),
+            "apex_m_p50_p90": quantiles(apexes),
+            "swing_s_p50_p90": quantiles(swing_times),
+            "stance_slip_m_per_s": float(speed[slipping].mean()) if slipping.any() else 0.0}
 
 
 def sphere_ids(model) -> dict:
@@ -286,6 +352,8 @@ def main(argv=None):
                              "fell before it or stayed")
     parser.add_argument("--contacts", action="store_true",
                         help="also report the feet's, knees' (and shanks') terrain contacts")
+    parser.add_argument("--steps", action="store_true",
+                        help="also report the footsteps: duty factor, step length, apex, slip")
     parser.add_argument("--moved", type=float, nargs="+", default=[0.0, 0.5, 1.0, 2.0, 4.0],
                         help="target distances (m, straight ahead) the critic is asked about")
     args = parser.parse_args(argv)
@@ -305,6 +373,7 @@ def main(argv=None):
 
     scan = _block(env.layout, "height_scan")
     spheres = sphere_ids(env.mj_model)
+    foot_sites = np.array([env.mj_model.site(n).id for n in anymal_d.FOOT_SITES])
 
     @jax.jit
     def episode(keys):
@@ -332,6 +401,10 @@ def main(argv=None):
                 row.update(contact_dist=contact.dist, contact_geom=contact.geom[..., 1],
                            sphere_xpos={k: state.pipeline_state.geom_xpos[:, v]
                                         for k, v in spheres.items()})
+            if args.steps:
+                feet = state.pipeline_state.site_xpos[:, foot_sites]
+                row.update(feet_xyz=feet,
+                           feet_clearance=clearance(env.hmap, feet, anymal_d.FOOT_RADIUS))
             return (state, alive), row
 
         target = state.info["target_pos"]
@@ -368,6 +441,10 @@ def main(argv=None):
                                              float(config.ppo.clip_epsilon))
     if args.contacts:
         report["contacts"] = contact_report(env, rows)
+    if args.steps:
+        report["footsteps"] = footstep_report(np.asarray(rows["feet_xyz"]),
+                                              np.asarray(rows["feet_clearance"]),
+                                              np.asarray(rows["alive"]), env.dt)
     if args.gaps or args.crossing:
         near, width = first_gap(env.hmap, start, target)
     if args.gaps:

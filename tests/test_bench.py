@@ -74,6 +74,15 @@ def test_the_profile_of_the_learning_step_lists_its_ops(tmp_path, capsys):
     assert sum(op["seconds"] for op in first["top"]) <= first["busy_seconds"] * 1.001
     assert any(op["kind"] != "other" for op in first["top"])
     assert "learn at 8 envs" in capsys.readouterr().out
+    # The raw trace is kept beside the JSON and gives the same summary again.
+    import gzip
+    assert report["trace"] == "profile.trace.json.gz"
+    with gzip.open(tmp_path / report["trace"]) as f:
+        trace = json.load(f)
+    events = trace["traceEvents"] if isinstance(trace, dict) else trace
+    again = bench.summarize_trace(events)[0]
+    assert (again["busy_seconds"], again["events"]) == (first["busy_seconds"], first["events"])
+    assert all(seconds >= 0 for seconds in again["summed_seconds_by_kind"].values())
 
 
 def test_standing_check_refuses_a_cone_override_before_building_anything():
@@ -95,16 +104,20 @@ def test_trace_summary_counts_self_time_and_puts_the_devices_streams_first():
               op(1, 8, "copy.1", 500_000, 200_000),
               op(2, 3, "sm90_xmma_gemm_tf32", 0, 400_000),
               op(2, 3, "sm90_xmma_gemm_tf32", 500_000, 400_000),
-              op(2, 3, "input_reduce_fusion", 950_000, 50_000)]
+              op(2, 3, "input_reduce_fusion", 950_000, 50_000),
+              # Kernels that overlap without nesting share the overlap: no negative own time.
+              op(2, 3, "loop_select_fusion", 2_000_000, 100_000),
+              op(2, 3, "input_reduce_fusion", 2_090_000, 60_000)]
     device, host, python = bench.summarize_trace(events)
     assert (device["process"], host["thread"], python["thread"]) == (
         "/device:GPU:0", "worker", "python")
-    assert device["busy_seconds"] == pytest.approx(0.85)
+    assert device["busy_seconds"] == pytest.approx(1.0)
     assert device["top"][0] == dict(name="sm90_xmma_gemm_tf32", kind="matmul",
                                     seconds=pytest.approx(0.8), count=2,
-                                    share_of_busy=pytest.approx(0.8 / 0.85))
+                                    share_of_busy=pytest.approx(0.8))
     assert device["summed_seconds_by_kind"] == {"matmul": pytest.approx(0.8),
-                                                "reduce": pytest.approx(0.05)}
+                                                "reduce": pytest.approx(0.11),
+                                                "fusion": pytest.approx(0.09)}
     assert host["busy_seconds"] == pytest.approx(1.0)
     own = {row["name"]: row["seconds"] for row in host["top"]}
     assert own == {"Execute": pytest.approx(0.5), "loop_fusion": pytest.approx(0.3),

@@ -214,6 +214,27 @@ def test_a_loaded_policy_samples_only_when_asked_and_the_gait_check_diagnostics(
     centres = jnp.array([[0.16, 0.1, 0.57], [0.16, 0.1, 0.55], [0.07, 0.1, 0.3], [0.02, 0.1, 0.07]])
     np.testing.assert_array_equal(np.asarray(gait_check.unreachable(hmap, centres, 0.06)),
                                   [True, False, False, True])
+    np.testing.assert_allclose(np.asarray(gait_check.clearance(hmap, centres[:2], 0.06)),
+                               [0.01, -0.01], atol=1e-6)
+    # Footsteps, dt 0.1 s: robot 0's first foot swings twice (0.3 m and 0.08 m, apexes 5 and 2 cm,
+    # 0.2 and 0.1 s) and slides 2 cm in one stance step; its other feet stand. Robot 1 dies after
+    # 3 steps in the middle of a swing, which does not count.
+    clearance = np.zeros((8, 2, 4), np.float32)
+    clearance[[2, 3, 6], 0, 0] = 0.05
+    clearance[2, 1, 0] = 0.05
+    feet = np.zeros((8, 2, 4, 3), np.float32)
+    feet[:, 0, 0, 0] = [0.0, 0.0, 0.1, 0.2, 0.3, 0.32, 0.36, 0.4]
+    feet[:, 0, 0, 2] = [0.03, 0.03, 0.06, 0.08, 0.03, 0.03, 0.05, 0.03]
+    alive = np.ones((8, 2), bool)
+    alive[3:, 1] = False
+    steps = gait_check.footstep_report(feet, clearance, alive, 0.1)
+    assert steps["swings"] == 2
+    assert steps["duty_factor"] == pytest.approx(40 / 44)
+    assert steps["touchdowns_per_foot_second"] == pytest.approx(2 / 4.4)
+    np.testing.assert_allclose(steps["step_length_m_p50_p90"], [0.19, 0.278], atol=1e-6)
+    np.testing.assert_allclose(steps["apex_m_p50_p90"], [0.035, 0.047], atol=1e-6)
+    np.testing.assert_allclose(steps["swing_s_p50_p90"], [0.15, 0.19], atol=1e-6)
+    assert steps["stance_slip_m_per_s"] == pytest.approx(0.2 / 30, rel=1e-5)
     # The first pit run on each robot's line to its target: a 6 cm pit (x 0.09-0.15 m below the
     # threshold) crossed, a line on flat ground, a line that ends in the pit.
     ground = np.zeros((11, 11), np.float32)
