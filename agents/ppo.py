@@ -7,7 +7,7 @@ An iteration (`Trainer.iteration`, jitted whole):
      `compute_gae`; a finite-horizon time-out is terminal, the observation holds the time left);
   4. `num_epochs` passes over the rollout in `num_minibatches` shuffled minibatches (`jax.lax.scan`),
      each augmented 4x by the env's mirrors, one Adam step on PPO loss + `rnd.loss_weight` x RND
-     predictor loss; the learning rate adapts to the policy's KL (rsl_rl's rule) or stays fixed;
+     predictor loss (on the original samples); the learning rate adapts to the policy's KL (rsl_rl's rule) or stays fixed;
   5. update the observation normalizer (Brax's running statistics) with the rollout, after the
      epochs, so the loss sees the policy that acted.
 
@@ -271,8 +271,10 @@ class Trainer:
             value_loss_coef=p.value_loss_coef, entropy_coef=p.entropy_coef,
             num_original=num_original)
         if self.config.rnd.enabled:
+            # The predictor learns the visited pairs only, not their mirrors (rsl_rl does the
+            # same): novelty is a property of what was visited, and this is a quarter of the work.
             rnd_loss = self.rnd.loss(predictor, state.rnd_target_params, state.normalizer,
-                                     batch["obs"], batch["action"])
+                                     batch["obs"][:num_original], batch["action"][:num_original])
             total = total + self.config.rnd.loss_weight * rnd_loss
             parts["rnd_loss"] = rnd_loss
         return total, parts

@@ -92,6 +92,20 @@ def test_augmentation_is_4x_and_repeats_the_targets():
         np.testing.assert_allclose(env.mirror_observation(mirrored, kind), batch["obs"])
     np.testing.assert_allclose(out["obs"][:5], batch["obs"])
 
+    # The RND predictor learns the visited pairs only: its loss on the augmented batch is its loss
+    # on the originals, whatever the mirrored copies hold.
+    trainer = ppo.Trainer(env, _toy_config())
+    state = trainer.init(jax.random.PRNGKey(0))
+    params = (state.policy_params, state.value_params, state.rnd_predictor_params)
+    out["old_value"] = out["target_value"]
+    _, parts = trainer._loss(params, state, out, jax.random.PRNGKey(1), 5)
+    scrambled = dict(out, obs=out["obs"].at[5:].set(9.0), action=out["action"].at[5:].set(-9.0))
+    _, parts_scrambled = trainer._loss(params, state, scrambled, jax.random.PRNGKey(1), 5)
+    expected = trainer.rnd.loss(state.rnd_predictor_params, state.rnd_target_params,
+                                state.normalizer, batch["obs"], batch["action"])
+    np.testing.assert_allclose(parts["rnd_loss"], expected, rtol=1e-6)
+    np.testing.assert_allclose(parts_scrambled["rnd_loss"], expected, rtol=1e-6)
+
 
 def test_rnd_reward_falls_for_trained_inputs_and_stays_for_novel_ones():
     import optax
