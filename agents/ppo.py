@@ -7,7 +7,8 @@ An iteration (`Trainer.iteration`, jitted whole):
      `compute_gae`; a finite-horizon time-out is terminal, the observation holds the time left);
   4. `num_epochs` passes over the rollout in `num_minibatches` shuffled minibatches (`jax.lax.scan`),
      each augmented 4x by the env's mirrors, one Adam step on PPO loss + `rnd.loss_weight` x RND
-     predictor loss (on the original samples); the learning rate adapts to the policy's KL (rsl_rl's rule) or stays fixed;
+     predictor loss (on the original samples only); the learning rate adapts to the policy's KL
+     (rsl_rl's rule) or stays fixed;
   5. update the observation normalizer (Brax's running statistics) with the rollout, after the
      epochs, so the loss sees the policy that acted.
 

@@ -219,15 +219,15 @@ def test_a_loaded_policy_samples_only_when_asked_and_the_gait_check_diagnostics(
     # Footsteps, dt 0.1 s: robot 0's first foot swings twice (0.3 m and 0.08 m, apexes 5 and 2 cm,
     # 0.2 and 0.1 s) and slides 2 cm in one stance step; its other feet stand. Robot 1 dies after
     # 3 steps in the middle of a swing, which does not count.
-    clearance = np.zeros((8, 2, 4), np.float32)
-    clearance[[2, 3, 6], 0, 0] = 0.05
-    clearance[2, 1, 0] = 0.05
+    feet_clearance = np.zeros((8, 2, 4), np.float32)
+    feet_clearance[[2, 3, 6], 0, 0] = 0.05
+    feet_clearance[2, 1, 0] = 0.05
     feet = np.zeros((8, 2, 4, 3), np.float32)
     feet[:, 0, 0, 0] = [0.0, 0.0, 0.1, 0.2, 0.3, 0.32, 0.36, 0.4]
     feet[:, 0, 0, 2] = [0.03, 0.03, 0.06, 0.08, 0.03, 0.03, 0.05, 0.03]
     alive = np.ones((8, 2), bool)
     alive[3:, 1] = False
-    steps = gait_check.footstep_report(feet, clearance, alive, 0.1)
+    steps = gait_check.footstep_report(feet, feet_clearance, alive, 0.1)
     assert steps["swings"] == 2
     assert steps["duty_factor"] == pytest.approx(40 / 44)
     assert steps["touchdowns_per_foot_second"] == pytest.approx(2 / 4.4)
