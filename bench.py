@@ -191,16 +191,6 @@ def op_kind(name: str) -> str:
     return next((kind for kind, parts in OP_KINDS if any(p in lower for p in parts)), "other")
 
 
-def _busy_time(intervals) -> float:
-    """The length of the union of [start, end) intervals (nested events count once)."""
-    busy, end = 0.0, -float("inf")
-    for start, stop in sorted(intervals):
-        if stop > end:
-            busy += stop - max(start, end)
-            end = stop
-    return busy
-
-
 def _self_times(line) -> list[float]:
     """Each event's own time on its timeline, in order: every instant goes to the innermost event
     running then (the one that started last), so nested events are subtracted from their parent,
@@ -243,9 +233,10 @@ def summarize_trace(events, top: int = 25, lines: int = 8) -> list[dict]:
             per_line.setdefault((e["pid"], e["tid"]), []).append(e)
     out = []
     for key, line in per_line.items():
-        busy = _busy_time((e["ts"], e["ts"] + e["dur"]) for e in line) / 1e6
+        own_times = _self_times(line)
+        busy = sum(own_times) / 1e6  # the own times tile the union of the events
         by_name: dict = {}
-        for e, own in zip(line, _self_times(line)):
+        for e, own in zip(line, own_times):
             seconds, count = by_name.get(e["name"], (0.0, 0))
             by_name[e["name"]] = (seconds + own / 1e6, count + 1)
         kind = {name: op_kind(name) for name in by_name}
