@@ -11,6 +11,10 @@
     vmapped over the batch: what one control step of simulation costs with nothing else.
 (b) `env`: the full `NavigationEnv.step` (PD physics, probes, observations with the height scan,
     rewards, curriculum and auto-reset), zero actions.
+    With `--action-noise STD`, (a) and (b) act `STD * N(0, 1)` actions (PD targets the default pose
+    plus `action_scale` times them), as a policy of that std explores: MJX's constraint solver
+    stops iterating once every env of the batch has converged, which robots holding still reach
+    sooner than walking ones, so (a) at 0 may be faster than the physics inside training.
 (c) `train` (with `--train`): one whole PPO iteration of configs/se.py (48-step rollout, RND, GAE,
     5 epochs x 4 minibatches augmented 4x), as env-steps per second of wall time.
 (d) `--scaling`: (c) on 1, 2, ... devices at the same envs per device (data parallel,
@@ -62,16 +66,23 @@ def _timed(fn, *args, repeats: int = 2) -> float:
     return best
 
 
-def _physics_call(env, num_envs: int, steps: int, seed: int = 0):
+def _actions(env, num_envs: int, steps: int, action_noise: float, seed: int) -> jax.Array:
+    """[steps, num_envs, A] actions `action_noise * N(0, 1)` (zeros at 0)."""
+    shape = (steps, num_envs, env.action_size)
+    return action_noise * jax.random.normal(jax.random.PRNGKey(seed + 7), shape)
+
+
+def _physics_call(env, num_envs: int, steps: int, seed: int = 0, action_noise: float = 0.0):
     """(a) as a compiled call, its arguments and the envs' reset states (`bench_env` steps them too):
-    `steps` control steps of bare physics (`decimation` x `mjx.step` under the PD law holding the
-    default pose) from the reset states."""
+    `steps` control steps of bare physics (`decimation` x `mjx.step` under the PD law, its target
+    the default pose plus `action_scale` x `_actions`) from the reset states."""
     states = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(seed), num_envs))
     c = env.config
-    target = jnp.asarray(anymal_d.DEFAULT_JOINT_POS)
+    default_pose = jnp.asarray(anymal_d.DEFAULT_JOINT_POS)
 
-    def physics_step(data):
+    def physics_step(data, action):
         env.use_collider()
+        target = default_pose + c.control.action_scale * action
 
         def substep(data, _):
             torque = c.control.kp * (target - data.qpos[7:]) - c.control.kd * data.qvel[6:]
@@ -80,31 +91,31 @@ def _physics_call(env, num_envs: int, steps: int, seed: int = 0):
         return jax.lax.scan(substep, data, None, length=c.sim.decimation)[0]
 
     @jax.jit
-    def physics_rollout(data):
-        return jax.lax.scan(lambda d, _: (jax.vmap(physics_step)(d), None), data, None,
-                            length=steps)[0].qpos
+    def physics_rollout(data, actions):
+        return jax.lax.scan(lambda d, a: (jax.vmap(physics_step)(d, a), None), data,
+                            actions)[0].qpos
 
-    return physics_rollout, (states.pipeline_state,), states
+    actions = _actions(env, num_envs, steps, action_noise, seed)
+    return physics_rollout, (states.pipeline_state, actions), states
 
 
-def bench_env(env, num_envs: int, steps: int, seed: int = 0, physics_only: bool = False) -> dict:
-    physics_rollout, args, states = _physics_call(env, num_envs, steps, seed)
-    zeros = jnp.zeros((num_envs, env.action_size))
+def bench_env(env, num_envs: int, steps: int, seed: int = 0, physics_only: bool = False,
+              action_noise: float = 0.0) -> dict:
+    physics_rollout, args, states = _physics_call(env, num_envs, steps, seed, action_noise)
+    actions = args[1]
 
     @jax.jit
-    def env_rollout(state):
-        return jax.lax.scan(lambda s, _: (jax.vmap(env.step)(s, zeros), None), state, None,
-                            length=steps)[0].obs
+    def env_rollout(state, actions):
+        return jax.lax.scan(lambda s, a: (jax.vmap(env.step)(s, a), None), state, actions)[0].obs
 
     physics_s = _timed(physics_rollout, *args)
+    row = {"num_envs": num_envs, "steps": steps, "action_noise": action_noise,
+           "physics_steps_per_s": num_envs * steps / physics_s}
     if physics_only:
-        return {"num_envs": num_envs, "steps": steps,
-                "physics_steps_per_s": num_envs * steps / physics_s}
-    env_s = _timed(env_rollout, states)
-    return {"num_envs": num_envs, "steps": steps,
-            "physics_steps_per_s": num_envs * steps / physics_s,
-            "env_steps_per_s": num_envs * steps / env_s,
-            "env_over_physics_time": env_s / physics_s}
+        return row
+    env_s = _timed(env_rollout, states, actions)
+    return dict(row, env_steps_per_s=num_envs * steps / env_s,
+                env_over_physics_time=env_s / physics_s)
 
 
 def _trainer(env, config, num_envs: int, seed: int, num_devices: int = 1):
@@ -331,6 +342,9 @@ def main(argv=None):
                         help="instead: trace one call of (a) (--steps steps), with --learn of the "
                              "learning step, with --train of a whole training iteration, at "
                              "--envs[0] envs, and summarize where the time goes")
+    parser.add_argument("--action-noise", type=float, default=0.0, metavar="STD",
+                        help="(a) and (b) act STD x N(0, 1) actions instead of holding the "
+                             "default pose (the initial policy explores with 0.5)")
     parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("results/bench_env.json"))
     args = parser.parse_args(argv)
     from configs import se
@@ -348,19 +362,21 @@ def main(argv=None):
         "platform": device.platform, "jax": jax.__version__, "mujoco": mujoco.__version__,
         "terrain": f"{config.terrain.name} grid {env.grid.heights.shape}, "
                    f"{config.terrain.resolution} m",
-        "sim": config.sim.to_dict(), "overrides": args.set, "results": []}
+        "sim": config.sim.to_dict(), "overrides": args.set, "action_noise": args.action_noise,
+        "results": []}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     if args.profile:
         part = "train" if args.train else "learn" if args.learn else "physics"
-        return bench_profile(env, train_config, args.envs[0], args.steps, report, args.out, part)
+        return bench_profile(env, train_config, args.envs[0], args.steps, report, args.out, part,
+                             action_noise=args.action_noise)
     if args.scaling:
         return bench_scaling(env, train_config, args.envs[0], args.scaling, report, args.out)
     if args.variants:
         return bench_variants(env, configs, variants, args.envs, args.steps, report, args.out,
-                              learn=args.learn)
+                              learn=args.learn, action_noise=args.action_noise)
     print(f"{'envs':>7} {'physics steps/s':>16} {'env steps/s':>12} {'env/physics time':>17}")
     for num_envs in args.envs:
-        row = bench_env(env, num_envs, args.steps)
+        row = bench_env(env, num_envs, args.steps, action_noise=args.action_noise)
         print(f"{num_envs:>7} {row['physics_steps_per_s']:>16,.0f} {row['env_steps_per_s']:>12,.0f} "
               f"{row['env_over_physics_time']:>17.3f}", flush=True)
         if args.train:
@@ -374,7 +390,7 @@ def main(argv=None):
 
 
 def bench_profile(env, config, num_envs: int, steps: int, report: dict, out: pathlib.Path,
-                  part: str = "physics"):
+                  part: str = "physics", action_noise: float = 0.0):
     """Where one call's time goes (`profile_call`) at `num_envs` envs: `part` "physics" (`steps`
     steps of bare physics), "learn" (the learning step) or "train" (a whole training iteration);
     prints the first timeline's top ops (on a GPU, its kernels). The raw trace goes beside `out`
@@ -384,7 +400,7 @@ def bench_profile(env, config, num_envs: int, steps: int, report: dict, out: pat
     elif part == "learn":
         fn, args, _ = _learn_call(env, config, num_envs)
     else:
-        fn, args, _ = _physics_call(env, num_envs, steps)
+        fn, args, _ = _physics_call(env, num_envs, steps, action_noise=action_noise)
     trace = out.with_name(out.stem + ".trace.json.gz")
     report.update(part=part, num_envs=num_envs, steps=steps if part == "physics" else None,
                   trace=trace.name, **profile_call(fn, args, keep_trace=trace))
@@ -418,7 +434,7 @@ def bench_scaling(env, config, envs_per_device: int, device_counts, report: dict
 
 
 def bench_variants(env, configs, variants, env_counts, steps: int, report: dict,
-                   out: pathlib.Path, learn: bool = False):
+                   out: pathlib.Path, learn: bool = False, action_noise: float = 0.0):
     """Bare-physics env-steps/s (or with `learn`, the learning step's samples/s) of each config
     (the first: no variant) at each env count, and the rate over the first config's at the same
     count."""
@@ -430,7 +446,8 @@ def bench_variants(env, configs, variants, env_counts, steps: int, report: dict,
             env = envs.make(config.env_name, config.env)
         for num_envs in env_counts:
             timing = (bench_learn(env, config, num_envs) if learn
-                      else bench_env(env, num_envs, steps, physics_only=True))
+                      else bench_env(env, num_envs, steps, physics_only=True,
+                                     action_noise=action_noise))
             row = dict(variant=variant, num_envs=num_envs)
             row.update(timing)
             first.setdefault(num_envs, row[rate])

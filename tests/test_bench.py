@@ -122,3 +122,14 @@ def test_trace_summary_counts_self_time_and_puts_the_devices_streams_first():
     own = {row["name"]: row["seconds"] for row in host["top"]}
     assert own == {"Execute": pytest.approx(0.5), "loop_fusion": pytest.approx(0.3),
                    "copy.1": pytest.approx(0.2)}
+
+
+def test_action_noise_gives_the_physics_bench_gaussian_actions_and_zeros_at_none():
+    from tests.toy_env import PointNavigation
+
+    env = PointNavigation()
+    assert not bench._actions(env, 4, 3, 0.0, seed=0).any()
+    noisy = bench._actions(env, 256, 8, 0.5, seed=0)
+    assert noisy.shape == (8, 256, env.action_size)
+    assert float(noisy.mean()) == pytest.approx(0.0, abs=0.02)
+    assert float(noisy.std()) == pytest.approx(0.5, rel=0.05)
