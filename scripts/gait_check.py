@@ -3,7 +3,7 @@
     python scripts/gait_check.py --ckpt DIR [--terrain stones_everywhere] [--level 0] [--robots 32]
                                  [--distance 3] [--set KEY=VALUE] [--sampled [--std-scale K]]
                                  [--hide-pits] [--critic] [--symmetry] [--gaps] [--crossing]
-                                 [--contacts] [--steps]
+                                 [--contacts] [--steps] [--curiosity]
 
 One episode per robot, as `evaluate.py` runs them (deterministic policy, noise and physics
 randomization on, pushes off), on one tile of `--terrain` (or flat ground, `flat`, to tell the gait
@@ -49,6 +49,11 @@ point above the highest terrain under its disk (heights sampled every 1 cm). MJX
 `--steps` reports the footsteps (`footstep_report`): duty factor, touchdowns per foot and second,
 step length, swing apex and time, and slip in stance. A gait whose steps are shorter than a gap
 puts a foot into it unless it places its feet.
+
+`--curiosity` reports the RND reward the checkpoint's own networks would add in training
+(`curiosity_report`), beside the env's reward per step: is the novelty of a gap's edge worth
+anything next to what a fall costs? With `--gaps` or `--crossing` also near the first gap (from
+`GAP_APPROACH` before it to `CROSSED_MARGIN` past it) and elsewhere.
 """
 
 from __future__ import annotations
@@ -113,6 +118,7 @@ def first_gap(hmap, start: np.ndarray, target: np.ndarray, step: float = 0.01):
 # The base this far (m) past a gap's far edge has its hind hips (HAA joints 0.304 m behind it) past
 # the edge too, so its hind feet are over the gap or beyond.
 CROSSED_MARGIN = 0.3
+GAP_APPROACH = 0.5  # m before a gap's near edge: the base is this far back when its front feet reach it
 
 
 def crossing_report(along: np.ndarray, acting: np.ndarray, fell: np.ndarray, reached: np.ndarray,
@@ -139,6 +145,36 @@ def crossing_report(along: np.ndarray, acting: np.ndarray, fell: np.ndarray, rea
                         "return": float(summed[mine].mean()) if mine.any() else None,
                         "discounted_return": float(discounted[mine].mean()) if mine.any() else None,
                         "reached": float(reached[mine].mean()) if mine.any() else None}
+    return report
+
+
+def curiosity_report(intrinsic: np.ndarray, rewards: np.ndarray, acting: np.ndarray,
+                     fell_now: np.ndarray, near_gap: np.ndarray | None = None) -> dict:
+    """The RND reward per control step beside the env's, over the steps of the first episodes.
+
+    `intrinsic`, `rewards` [T, B]: what training would add (`rnd.reward_weight * dt * error`) and
+    the env's reward; `acting` [T, B] the first episode's steps; `fell_now` [T, B] the steps that
+    ended in a fall (their env reward, the termination penalty, is left out of its spread);
+    `near_gap` [T, B] optional steps by the first gap. Means, stds and the 90th percentile;
+    `std_ratio` is the RND reward's std over the env reward's.
+    """
+    def stats(x, mask):
+        x = x[mask]
+        if x.size == 0:
+            return None
+        return {"mean": float(x.mean()), "std": float(x.std()), "p90": float(np.quantile(x, 0.9)),
+                "steps": int(x.size)}
+
+    acting = acting.astype(bool)
+    report = {"intrinsic_per_step": stats(intrinsic, acting),
+              "extrinsic_per_step_without_falls": stats(rewards, acting & ~fell_now.astype(bool))}
+    extrinsic = report["extrinsic_per_step_without_falls"]
+    report["std_ratio"] = (report["intrinsic_per_step"]["std"] / extrinsic["std"]
+                           if extrinsic and extrinsic["std"] > 0 else None)
+    if near_gap is not None:
+        near_gap = near_gap.astype(bool)
+        report["intrinsic_near_first_gap"] = stats(intrinsic, acting & near_gap)
+        report["intrinsic_elsewhere"] = stats(intrinsic, acting & ~near_gap)
     return report
 
 
@@ -354,6 +390,8 @@ def main(argv=None):
                         help="also report the feet's, knees' (and shanks') terrain contacts")
     parser.add_argument("--steps", action="store_true",
                         help="also report the footsteps: duty factor, step length, apex, slip")
+    parser.add_argument("--curiosity", action="store_true",
+                        help="also report the RND reward training would add, beside the env's")
     parser.add_argument("--moved", type=float, nargs="+", default=[0.0, 0.5, 1.0, 2.0, 4.0],
                         help="target distances (m, straight ahead) the critic is asked about")
     args = parser.parse_args(argv)
@@ -382,8 +420,10 @@ def main(argv=None):
 
         def one_step(carry, key):
             state, alive = carry
+            seen = state.obs  # what RND reads in training, pits shown or not
             obs = hide_pits(state.obs, scan) if args.hide_pits else state.obs
-            state = jax.vmap(env.step)(state, act(obs, key))
+            action = act(obs, key)
+            state = jax.vmap(env.step)(state, action)
             acting, alive = alive, alive & (state.done == 0)
             v = state.pipeline_state.qvel[:, :2]
             to_target = state.info["target_pos"] - state.pipeline_state.qpos[:, :2]
@@ -401,6 +441,8 @@ def main(argv=None):
                 row.update(contact_dist=contact.dist, contact_geom=contact.geom[..., 1],
                            sphere_xpos={k: state.pipeline_state.geom_xpos[:, v]
                                         for k, v in spheres.items()})
+            if args.curiosity:
+                row.update(seen=seen, action=action, fell_now=state.metrics["fell"] > 0)
             if args.steps:
                 feet = state.pipeline_state.site_xpos[:, foot_sites]
                 row.update(feet_xyz=feet,
@@ -447,10 +489,21 @@ def main(argv=None):
                                               np.asarray(rows["alive"]), env.dt)
     if args.gaps or args.crossing:
         near, width = first_gap(env.hmap, start, target)
+        along = np.sum((rows["xy"] - start[None]) * direction[None], axis=-1)
+    if args.curiosity:
+        intrinsic = config.rnd.reward_weight * env.dt * np.asarray(jax.jit(trainer.rnd.error)(
+            training.rnd_predictor_params, training.rnd_target_params, training.normalizer,
+            rows["seen"], rows["action"]))
+        near_gap = None
+        if args.gaps or args.crossing:
+            near_gap = ((along > (near - GAP_APPROACH)[None])
+                        & (along < (near + width + CROSSED_MARGIN)[None]))
+        report["curiosity"] = curiosity_report(intrinsic, np.asarray(rows["reward"]),
+                                               np.asarray(rows["acting"]),
+                                               np.asarray(rows["fell_now"]), near_gap)
     if args.gaps:
         report["first_gap_width_m"] = gap_report(width, reached)
     if args.crossing:
-        along = np.sum((rows["xy"] - start[None]) * direction[None], axis=-1)
         report["first_gap_crossing"] = crossing_report(
             along, np.asarray(rows["acting"]), ~alive[-1], reached, near + width,
             np.asarray(rows["reward"]), float(config.ppo.discount))

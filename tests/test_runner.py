@@ -262,6 +262,24 @@ def test_a_loaded_policy_samples_only_when_asked_and_the_gait_check_diagnostics(
     assert report["0.04-0.08"] == {"robots": 2, "reached": 0.5}
     assert report["0.08-0.12"] == {"robots": 0, "reached": None}
     assert report[">=0.12"] == {"robots": 1, "reached": 0.0}
+    # The RND reward beside the env's: the fall's step stays out of the env reward's spread, the
+    # steps after an episode out of both; near the gap and elsewhere split the acting steps.
+    intrinsic = np.array([[0.1, 0.3], [0.3, 0.5], [9.0, 9.0]])
+    env_reward = np.array([[1.0, 3.0], [-50.0, 1.0], [7.0, 7.0]])
+    acting_steps = np.array([[1, 1], [1, 1], [0, 0]], bool)
+    fell_now = np.array([[0, 0], [1, 0], [0, 0]], bool)
+    near_first_gap = np.array([[0, 1], [1, 1], [1, 1]], bool)
+    curiosity = gait_check.curiosity_report(intrinsic, env_reward, acting_steps, fell_now,
+                                            near_first_gap)
+    assert curiosity["intrinsic_per_step"]["mean"] == pytest.approx(0.3)
+    assert curiosity["intrinsic_per_step"]["steps"] == 4
+    extrinsic = curiosity["extrinsic_per_step_without_falls"]
+    assert (extrinsic["mean"], extrinsic["steps"]) == (pytest.approx(5 / 3), 3)
+    assert curiosity["std_ratio"] == pytest.approx(np.std([0.1, 0.3, 0.3, 0.5])
+                                                   / np.std([1.0, 3.0, 1.0]))
+    assert curiosity["intrinsic_near_first_gap"]["mean"] == pytest.approx(1.1 / 3)
+    assert curiosity["intrinsic_elsewhere"] == {"mean": pytest.approx(0.1), "std": 0.0,
+                                                "p90": pytest.approx(0.1), "steps": 1}
     # A wider Gaussian: the std params times the scale, the rest unchanged; only with --sampled.
     wider = networks.scale_action_std(training.policy_params, 2.0)["params"]
     np.testing.assert_allclose(wider["std_param"]["value"],
