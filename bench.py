@@ -13,8 +13,8 @@
     rewards, curriculum and auto-reset), zero actions.
     With `--action-noise STD`, (a) and (b) act `STD * N(0, 1)` actions (PD targets the default pose
     plus `action_scale` times them), as a policy of that std explores: MJX's constraint solver
-    stops iterating once every env of the batch has converged, which robots holding still reach
-    sooner than walking ones, so (a) at 0 may be faster than the physics inside training.
+    stops iterating once every env of the batch has converged, which robots holding still may
+    reach sooner than walking ones, so (a) at 0 may be faster than the physics inside training.
 (c) `train` (with `--train`): one whole PPO iteration of configs/se.py (48-step rollout, RND, GAE,
     5 epochs x 4 minibatches augmented 4x), as env-steps per second of wall time.
 (d) `--scaling`: (c) on 1, 2, ... devices at the same envs per device (data parallel,

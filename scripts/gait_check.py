@@ -118,7 +118,7 @@ def first_gap(hmap, start: np.ndarray, target: np.ndarray, step: float = 0.01):
 # The base this far (m) past a gap's far edge has its hind hips (HAA joints 0.304 m behind it) past
 # the edge too, so its hind feet are over the gap or beyond.
 CROSSED_MARGIN = 0.3
-GAP_APPROACH = 0.5  # m before a gap's near edge: the base is this far back when its front feet reach it
+GAP_APPROACH = 0.5  # m: the base this far before a gap's near edge counts as approaching it
 
 
 def crossing_report(along: np.ndarray, acting: np.ndarray, fell: np.ndarray, reached: np.ndarray,
