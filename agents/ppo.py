@@ -336,9 +336,7 @@ class Trainer:
         p = self.config.ppo
         intrinsic = jnp.zeros_like(data["reward"])
         if self.config.rnd.enabled:
-            intrinsic = self.config.rnd.reward_weight * self.env.dt * self.rnd.error(
-                state.rnd_predictor_params, state.rnd_target_params, state.normalizer,
-                data["obs"], data["action"])
+            intrinsic = self.intrinsic_reward(state, data["obs"], data["action"])
         rewards = data["reward"] + intrinsic
 
         # The loss uses the statistics the rollout acted with, and this rollout's observations
@@ -377,6 +375,12 @@ class Trainer:
         state = state.replace(normalizer=running_statistics.update(normalizer, data["obs"]),
                               iteration=state.iteration + 1)
         return state, parts, intrinsic, raw_advantage
+
+    def intrinsic_reward(self, state: TrainingState, obs, action) -> jax.Array:
+        """[...] the curiosity reward added to each step's, `rnd.reward_weight * dt * error(s, a)`,
+        from obs [..., O] and action [..., A]: a rate, like the env's reward terms."""
+        return self.config.rnd.reward_weight * self.env.dt * self.rnd.error(
+            state.rnd_predictor_params, state.rnd_target_params, state.normalizer, obs, action)
 
     def _split(self, x, axis: int):
         """`x` with its axis `axis` split over the devices (each computes its part of a gradient)."""

@@ -78,6 +78,11 @@ def default_config() -> config_dict.ConfigDict:
     ))
 
 
+def control_dt(sim: config_dict.ConfigDict) -> float:
+    """Seconds per control step (policy step) of an env with these `sim` settings."""
+    return sim.timestep * sim.decimation
+
+
 def make_grid(terrain: config_dict.ConfigDict) -> terrain_grid.TerrainGrid:
     """The terrain grid a config names (`flat` is one flat tile, for tests and quick experiments)."""
     if terrain.name == "flat":
@@ -131,7 +136,7 @@ class NavigationEnv(Env):
                                     sphere_heightfield=sim.sphere_heightfield,
                                     sphere_contacts=sim.sphere_contacts)
         self.mjx_model = mjx.put_model(self.mj_model)
-        self.dt = sim.timestep * sim.decimation
+        self.dt = control_dt(sim)
         self.hmap = scan.HeightMap.from_grid(self.grid)
         self.num_bands = self.grid.num_levels
         self.max_episode_steps = int(math.ceil(config.task.episode_length[1] / self.dt))

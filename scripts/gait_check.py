@@ -152,7 +152,7 @@ def curiosity_report(intrinsic: np.ndarray, rewards: np.ndarray, acting: np.ndar
                      fell_now: np.ndarray, near_gap: np.ndarray | None = None) -> dict:
     """The RND reward per control step beside the env's, over the steps of the first episodes.
 
-    `intrinsic`, `rewards` [T, B]: what training would add (`rnd.reward_weight * dt * error`) and
+    `intrinsic`, `rewards` [T, B]: what training would add (`Trainer.intrinsic_reward`) and
     the env's reward; `acting` [T, B] the first episode's steps; `fell_now` [T, B] the steps that
     ended in a fall (their env reward, the termination penalty, is left out of its spread);
     `near_gap` [T, B] optional steps by the first gap. Means, stds and the 90th percentile;
@@ -491,9 +491,8 @@ def main(argv=None):
         near, width = first_gap(env.hmap, start, target)
         along = np.sum((rows["xy"] - start[None]) * direction[None], axis=-1)
     if args.curiosity:
-        intrinsic = config.rnd.reward_weight * env.dt * np.asarray(jax.jit(trainer.rnd.error)(
-            training.rnd_predictor_params, training.rnd_target_params, training.normalizer,
-            rows["seen"], rows["action"]))
+        intrinsic = np.asarray(jax.jit(trainer.intrinsic_reward)(training, rows["seen"],
+                                                                 rows["action"]))
         near_gap = None
         if args.gaps or args.crossing:
             near_gap = ((along > (near - GAP_APPROACH)[None])
