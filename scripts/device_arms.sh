@@ -1,0 +1,75 @@
+#!/usr/bin/env bash
+# On the GPU machine: an A/B of generalist trainings side by side on the one GPU that outlives the
+# device call starting it. device_ab.sh runs its arms inside one call; these run in the background
+# (`setsid nohup`), so one call can start them after other work and later calls follow them.
+#   call 1: bash scripts/device_arms.sh start MINUTES NAME "OVERRIDES" [NAME "OVERRIDES" ...]
+#           bash scripts/device_arms.sh watch SECONDS NAME [NAME ...]
+#   call 2 (while the machine is warm): bash scripts/device_arms.sh watch SECONDS NAME [NAME ...]
+# `watch` follows every arm with device_watch.sh at once (each brings back `$OUT/NAME.tar`, the
+# metrics and newest checkpoint, and `$OUT/NAME.log`), then prints each arm's mean over its last 20
+# iterations. Arms live in /tmp/runs/NAME (AB_WORK), outside the repository that every call copies
+# anew. RESUME (optional): a checkpoints folder each arm starts from, e.g. checkpoints/generalist.
+# CONFIG (optional): configs/se.py by default (configs/se.py:tiny for a CPU check).
+set -uo pipefail
+mode=$1 budget=$2
+shift 2
+work=${AB_WORK:-/tmp/runs}
+mkdir -p "$work"
+if [[ -d .whl ]] && command -v nvidia-smi >/dev/null; then
+  source scripts/device_env.sh
+else
+  export PYTHONPATH=$PWD PYTHONUNBUFFERED=1
+fi
+
+case $mode in
+  start)
+    (( $# >= 2 && $# % 2 == 0 )) || { echo "start MINUTES NAME OVERRIDES [...]" >&2; exit 2; }
+    # Each process gets its share of the GPU's memory instead of JAX's default 75 %.
+    export XLA_PYTHON_CLIENT_MEM_FRACTION=$(python3 -c "print(round(0.9 / $(( $# / 2 )), 2))")
+    while (( $# >= 2 )); do
+      name=$1 overrides=$2
+      shift 2
+      if [[ -n ${RESUME:-} && ! -d $work/$name/checkpoints ]]; then
+        mkdir -p "$work/$name" && cp -r "$RESUME" "$work/$name/checkpoints"
+      fi
+      echo "== $name from $(date -u +%FT%TZ): $overrides" > "$work/$name.log"
+      # shellcheck disable=SC2086  # the overrides are separate words
+      setsid nohup python3 run_generalist.py --config "${CONFIG:-configs/se.py}" \
+        --config.run.time_limit_minutes="$budget" --config.run.save_every=25 $overrides \
+        --workdir "$work/$name" >> "$work/$name.log" 2>&1 < /dev/null &
+    done
+    sleep 2
+    ;;
+  watch)
+    (( $# >= 1 )) || { echo "watch SECONDS NAME [...]" >&2; exit 2; }
+    for name in "$@"; do
+      bash scripts/device_watch.sh "$budget" "$work/$name" > "$work/$name.watch" 2>&1 &
+    done
+    wait
+    for name in "$@"; do
+      echo "== $name"
+      cat "$work/$name.watch"
+    done
+    python3 - "$work" "$@" <<'PY'
+import pathlib, sys
+from plot_training import level0_mean, read_metrics  # read_metrics drops repeated iterations
+keys = ("episode/distance_ratio", "episode/success", "episode/fell", "level/mean", "action_std")
+work = pathlib.Path(sys.argv[1])
+for name in sys.argv[2:]:
+    try:
+        rows = read_metrics(work / name)[-20:]
+    except (ValueError, FileNotFoundError) as error:  # no iteration yet
+        print(f"{name:>12} {error}")
+        continue
+    means = {k.split("/")[-1]: sum(r.get(k, float("nan")) for r in rows) / len(rows) for k in keys}
+    for k in ("level/distance_ratio", "level/success"):
+        means["level0_" + k.split("/")[-1]] = level0_mean(rows, k)
+    print(f"{name:>12} it {rows[-1]['iteration']:>5} {rows[-1]['env_steps'] / 1e6:6.1f}M steps "
+          + " ".join(f"{k} {v:.4f}" for k, v in means.items()))
+PY
+    ;;
+  *)
+    echo "mode must be start or watch, not $mode" >&2
+    exit 2
+    ;;
+esac
