@@ -2,7 +2,7 @@
 
 An iteration (`Trainer.iteration`, jitted whole):
   1. roll the batched env out for `unroll_length` steps with the current policy (`jax.lax.scan`);
-  2. add the intrinsic reward `rnd.reward_weight * dt * RND error(s, a)` to the env's reward;
+  2. add the intrinsic reward `rnd.reward_weight * RND error(s, a)` to each step's env reward;
   3. values of every step and of the last observation; GAE advantages and returns (Brax's
      `compute_gae`; a finite-horizon time-out is terminal, the observation holds the time left);
   4. `num_epochs` passes over the rollout in `num_minibatches` shuffled minibatches (`jax.lax.scan`),
@@ -377,9 +377,15 @@ class Trainer:
         return state, parts, intrinsic, raw_advantage
 
     def intrinsic_reward(self, state: TrainingState, obs, action) -> jax.Array:
-        """[...] the curiosity reward added to each step's, `rnd.reward_weight * dt * error(s, a)`,
-        from obs [..., O] and action [..., A]: a rate, like the env's reward terms."""
-        return self.config.rnd.reward_weight * self.env.dt * self.rnd.error(
+        """[...] the curiosity reward added to each step's, `rnd.reward_weight * error(s, a)`, from
+        obs [..., O] and action [..., A].
+
+        Per step, not scaled by dt like the env's terms: the paper's `c_curio = 1.0` read as
+        rsl_rl's learner adds it. As a rate (x dt, 1/50 of this) it paid ~0.3 per episode for
+        trying a gap against 50 for a fall, and checkpoint 3031 stayed at the first gap; per step it
+        crossed 4x as often after 222 CPU iterations (`results/rnd_weight_cpu.md`).
+        """
+        return self.config.rnd.reward_weight * self.rnd.error(
             state.rnd_predictor_params, state.rnd_target_params, state.normalizer, obs, action)
 
     def _split(self, x, axis: int):

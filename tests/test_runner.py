@@ -159,12 +159,12 @@ def test_a_loaded_policy_samples_only_when_asked_and_the_gait_check_diagnostics(
     size = sum(n for _, n in navigation.LAYOUT)
     obs = np.random.default_rng(0).normal(size=(6, 3, size)).astype(np.float32)
     key = jax.random.PRNGKey(1)
-    # The loaded trainer prices curiosity as training did: per 20 ms control step (4 x 5 ms).
+    # The loaded trainer prices curiosity as training did: the checkpoint's weight per step.
     actions = np.random.default_rng(1).normal(size=(6, 3, 12)).astype(np.float32)
     error = trainer.rnd.error(training.rnd_predictor_params, training.rnd_target_params,
                               training.normalizer, obs, actions)
     np.testing.assert_allclose(trainer.intrinsic_reward(training, obs, actions),
-                               config.rnd.reward_weight * 0.02 * np.asarray(error), rtol=1e-6)
+                               config.rnd.reward_weight * np.asarray(error), rtol=1e-6)
     np.testing.assert_array_equal(mean(obs[0]), mean(obs[0], key))
     np.testing.assert_array_equal(sampled(obs[0], key), sampled(obs[0], key))
     assert not np.allclose(sampled(obs[0], key), mean(obs[0]))
