@@ -42,8 +42,15 @@ def toy_runs_on_one_and_four_devices() -> dict:
 
     assert jax.device_count() == NUM_FAKE_DEVICES
 
+    # Curiosity at the toy's dt (0.1), its scale before the reward went per step. At 1.0 it
+    # outweighs the toy's reward, and under the suite's unoptimised XLA the sum-order differences
+    # grow to 7e-3 of the actor's output bias in three iterations, past this test's tolerance
+    # (2e-5 with XLA's optimisations on: numerical, not a sharding difference).
+    config = _toy_config()
+    config.rnd.reward_weight = PointNavigation.dt
+
     def run(num_devices):
-        trainer = ppo.Trainer(PointNavigation(), _toy_config(), parallel.make_mesh(num_devices))
+        trainer = ppo.Trainer(PointNavigation(), config, parallel.make_mesh(num_devices))
         state = trainer.place(trainer.init(jax.random.PRNGKey(0)))
         env_state = trainer.reset_envs(jax.random.PRNGKey(1))
         for i in range(3):
