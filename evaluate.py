@@ -72,11 +72,10 @@ def load_training(ckpt_dir: str):
     def unused(*args):
         raise RuntimeError("evaluation builds its own envs")
 
-    # The trainer only needs the sizes to rebuild the networks (and dt for its RND reward).
+    # The trainer only needs the sizes to rebuild the networks.
     spec = types.SimpleNamespace(observation_size=meta["observation_size"],
                                  action_size=meta["action_size"], reset=unused, step=unused,
-                                 mirror_observation=unused, mirror_action=unused,
-                                 dt=navigation.control_dt(config.env.sim))
+                                 mirror_observation=unused, mirror_action=unused)
     trainer = Trainer(spec, config)
     template = runner.checkpoint_template(trainer.init(jax.random.PRNGKey(0)), meta)
     _, restored, _ = checkpoint.restore(ckpt_dir, template, step)

@@ -12,8 +12,8 @@ An iteration (`Trainer.iteration`, jitted whole):
   5. update the observation normalizer (Brax's running statistics) with the rollout, after the
      epochs, so the loss sees the policy that acted.
 
-The trainer knows nothing about robots: it uses `env.reset/step`, `env.mirror_observation/action`,
-and `env.dt` (to express the intrinsic reward as a rate, like the env's reward terms).
+The trainer knows nothing about robots: it uses `env.reset/step`, `env.mirror_observation/action`
+and the observation and action sizes.
 
 Devices: the trainer runs on a 1-D mesh (`agents/parallel.py`), by default the first device; the
 envs are split over the mesh and the parameters replicated, and the result does not depend on the
