@@ -77,20 +77,4 @@ done
 (( ${#pids[@]} )) && wait "${pids[@]}"
 kill "$copier" 2>/dev/null
 
-python3 - "$work" <<'PY'
-import pathlib, sys
-from plot_training import level0_mean, read_metrics  # read_metrics drops repeated iterations
-keys = ("episode/distance_ratio", "episode/success", "episode/fell", "episode/episode_time",
-        "episode/return", "episode/move_in_direction", "level/mean", "action_std")
-for run in sorted(p.parent for p in pathlib.Path(sys.argv[1]).glob("*/metrics.jsonl")):
-    try:
-        rows = read_metrics(run)[-20:]
-    except ValueError as error:  # the run stopped before its first iteration
-        print(f"{run.name:>12} {error}")
-        continue
-    means = {k.split("/")[-1]: sum(r.get(k, float("nan")) for r in rows) / len(rows) for k in keys}
-    for k in ("level/distance_ratio", "level/success", "level/fell"):
-        means["level0_" + k.split("/")[-1]] = level0_mean(rows, k)
-    print(f"{run.name:>12} it {rows[-1]['iteration']:>5} {rows[-1]['env_steps'] / 1e6:6.1f}M steps "
-          + " ".join(f"{k} {v:.3f}" for k, v in means.items()))
-PY
+python3 scripts/arm_summary.py "$work"

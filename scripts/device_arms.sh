@@ -50,23 +50,7 @@ case $mode in
       echo "== $name"
       cat "$work/$name.watch"
     done
-    python3 - "$work" "$@" <<'PY'
-import pathlib, sys
-from plot_training import level0_mean, read_metrics  # read_metrics drops repeated iterations
-keys = ("episode/distance_ratio", "episode/success", "episode/fell", "level/mean", "action_std")
-work = pathlib.Path(sys.argv[1])
-for name in sys.argv[2:]:
-    try:
-        rows = read_metrics(work / name)[-20:]
-    except (ValueError, FileNotFoundError) as error:  # no iteration yet
-        print(f"{name:>12} {error}")
-        continue
-    means = {k.split("/")[-1]: sum(r.get(k, float("nan")) for r in rows) / len(rows) for k in keys}
-    for k in ("level/distance_ratio", "level/success"):
-        means["level0_" + k.split("/")[-1]] = level0_mean(rows, k)
-    print(f"{name:>12} it {rows[-1]['iteration']:>5} {rows[-1]['env_steps'] / 1e6:6.1f}M steps "
-          + " ".join(f"{k} {v:.4f}" for k, v in means.items()))
-PY
+    python3 scripts/arm_summary.py "$work" "$@"
     ;;
   *)
     echo "mode must be start or watch, not $mode" >&2
