@@ -308,6 +308,13 @@ def transfer_value(rates: dict[int, float]) -> int:
     return best
 
 
+def policy_label(ckpt: str) -> str:
+    """A checkpoint folder's name in a plot's legend: its own, or its run's for a workdir's
+    `checkpoints` folder (every training run's), which would otherwise all read "checkpoints"."""
+    path = pathlib.Path(ckpt).resolve()
+    return path.parent.name if path.name == "checkpoints" else path.name
+
+
 def _plot(x, series: dict, xlabel: str, title: str, out: pathlib.Path):
     fig, ax = plt.subplots(figsize=(5.5, 3.6), layout="constrained")
     for label, y in series.items():
@@ -438,7 +445,7 @@ def main(argv=None):
             print(f"distance {d} m: {by_distance[str(d)]:.3f}", flush=True)
         stem = args.name or f"success_vs_distance_{args.terrain}_level{args.level}"
         result = {"success_by_distance": by_distance, "settings": settings}
-        _plot(distances, {pathlib.Path(args.ckpt).name: list(by_distance.values())},
+        _plot(distances, {policy_label(args.ckpt): list(by_distance.values())},
               "distance (m)", f"{args.terrain}, level {args.level}", args.out / f"{stem}.png")
     else:
         if not args.ckpt:
@@ -451,7 +458,7 @@ def main(argv=None):
             print(f"level {level}: {rate:.3f}")
         stem = args.name or f"success_vs_level_{args.terrain}_{args.distance:g}m"
         result = {"success_by_level": {str(k): v for k, v in by_level.items()}, "settings": settings}
-        _plot(levels, {pathlib.Path(args.ckpt).name: list(by_level.values())}, "level",
+        _plot(levels, {policy_label(args.ckpt): list(by_level.values())}, "level",
               f"{args.terrain}, {args.distance:g} m", args.out / f"{stem}.png")
     result["settings"]["seconds"] = time.time() - start
     (args.out / f"{stem}.json").write_text(json.dumps(result, indent=2))

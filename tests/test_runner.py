@@ -369,6 +369,14 @@ def test_evaluate_and_render_a_tiny_generalist(tiny_generalist, tmp_path):
     assert out.read_bytes()[:6] == b"GIF89a" and "frames" in result.stdout
 
 
+def test_the_plot_names_a_run_s_checkpoints_folder_by_its_run():
+    import evaluate
+
+    assert evaluate.policy_label("/tmp/rnd50cpu/checkpoints") == "rnd50cpu"
+    assert evaluate.policy_label("/tmp/rnd50cpu/checkpoints/") == "rnd50cpu"
+    assert evaluate.policy_label("checkpoints/generalist") == "generalist"
+
+
 def test_target_markers_set_every_field_of_their_scene_slots():
     import mujoco
     import numpy as np
