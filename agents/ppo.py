@@ -382,8 +382,9 @@ class Trainer:
 
         Per step, not scaled by dt like the env's terms: the paper's `c_curio = 1.0` read as
         rsl_rl's learner adds it. As a rate (x dt, 1/50 of this) it paid ~0.3 per episode for
-        trying a gap against 50 for a fall, and checkpoint 3031 stayed at the first gap; per step it
-        crossed 4x as often after 222 CPU iterations (`results/rnd_weight_cpu.md`).
+        trying a gap against 50 for a fall, and checkpoint 3031 stayed at the first gap. After 222
+        CPU iterations from 3031, per step it reached 96 of 512 level-0 targets 2 m away, against
+        26 for a control at the rate (`results/rnd_weight_cpu.md`).
         """
         return self.config.rnd.reward_weight * self.rnd.error(
             state.rnd_predictor_params, state.rnd_target_params, state.normalizer, obs, action)
