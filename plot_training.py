@@ -16,6 +16,7 @@ import argparse
 import gzip
 import json
 import pathlib
+import re
 
 import matplotlib
 
@@ -49,6 +50,16 @@ def read_metrics(run: pathlib.Path) -> list[dict]:
     # A resumed run may repeat iterations after its last checkpoint: the later record wins.
     by_iteration = {r["iteration"]: r for r in records}
     return [by_iteration[i] for i in sorted(by_iteration)]
+
+
+def run_label(run: pathlib.Path) -> str:
+    """A run's name in the legend: a run directory's own; for a metrics file, its stem before
+    `metrics.jsonl[.gz]` (results/rnd_weight50_cpu_metrics.jsonl: "rnd_weight50_cpu"), or its
+    folder's name when that is all the file is called (a workdir's metrics.jsonl)."""
+    if run.is_dir():
+        return run.name
+    stem = re.sub(r"[_-]?metrics\.jsonl(\.gz)?$", "", run.name)
+    return stem or run.resolve().parent.name
 
 
 # (column, metric) of `--table`; episode metrics are means over the ended episodes.
@@ -134,12 +145,12 @@ def main(argv=None) -> pathlib.Path:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--runs", type=pathlib.Path, nargs="+", required=True,
                         help="run directories (or metrics.jsonl files)")
-    parser.add_argument("--labels", nargs="+", help="one per run (default: directory names)")
+    parser.add_argument("--labels", nargs="+", help="one per run (default: run_label of each)")
     parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("results/curves.png"))
     parser.add_argument("--table", type=int, metavar="ITERATIONS",
                         help="also print each run's means per this many iterations (markdown)")
     args = parser.parse_args(argv)
-    labels = args.labels or [run.name for run in args.runs]
+    labels = args.labels or [run_label(run) for run in args.runs]
     if len(labels) != len(args.runs):
         parser.error(f"{len(labels)} labels for {len(args.runs)} runs")
     out = plot(args.runs, labels, args.out)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import gzip
 import json
 import os
+import pathlib
 import signal
 import subprocess
 import sys
@@ -438,6 +439,9 @@ def test_training_curves_of_the_tiny_generalist(tiny_generalist, tmp_path):
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 20000
     with pytest.raises(FileNotFoundError, match="no metrics file"):
         plot_training.read_metrics(tmp_path / "nothing")
+    assert plot_training.run_label(generalist) == generalist.name
+    assert plot_training.run_label(generalist / "metrics.jsonl") == generalist.name
+    assert plot_training.run_label(pathlib.Path("results/bb_cpu_metrics.jsonl.gz")) == "bb_cpu"
 
 
 def test_the_table_weights_episode_metrics_by_the_episodes_that_ended():
