@@ -3,12 +3,12 @@
     python run_specialist.py --config configs/bb.py --init checkpoints/generalist [--workdir DIR]
     python run_specialist.py --config configs/s2.py                 # from scratch (the comparison)
 
-`--init` takes a run's checkpoint directory (its latest step is used). The generalist's actor, critic,
-observation normalizer and RND networks are restored; the optimizer state, learning rate and
-counters start fresh (see agents/runner.py). Observation and action sizes and network sizes must
-match the config: otherwise the run stops before training and says what differs. The run then
-trains, logs, checkpoints and resumes exactly like run_generalist.py, on every visible GPU unless
-`--config.parallel.num_devices=N` says otherwise.
+`--init` takes a run's checkpoint directory (its latest step is used). The generalist's actor,
+critic, observation normalizer, RND networks, Adam moments and adaptive learning rate are restored;
+the iteration counter starts at 0 (see agents/runner.py). Observation and action sizes and network
+sizes must match the config: otherwise the run stops before training and says what differs. The run
+then trains, logs, checkpoints and resumes exactly like run_generalist.py, on every visible GPU
+unless `--config.parallel.num_devices=N` says otherwise.
 """
 
 from absl import app, flags

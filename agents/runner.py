@@ -75,21 +75,28 @@ def _scalars(metrics: dict) -> dict:
 
 
 def initial_state_from(init: str, trainer: Trainer, state, meta_expected: dict):
-    """The generalist's actor, critic, observation normalizer and RND networks in a fresh state.
+    """The generalist's networks and optimizer in `state`, whose counters start at 0.
 
     Kept: policy, value, normalizer (the specialist starts from the generalist's behaviour and
-    values, seen through the same normalization) and both RND networks (the predictor already
-    knows the generalist's familiar state-action pairs, so curiosity points at what the new terrain
-    adds). Reset: the optimizer moments, learning rate and counters (a new objective; the
-    adaptive rate finds its own level within a few iterations).
+    values, seen through the same normalization), both RND networks (the predictor already knows
+    the generalist's familiar state-action pairs, so curiosity points at what the new terrain adds),
+    the Adam moments and, under the adaptive schedule, the learning rate (rsl_rl's default on
+    load). Fresh moments make Adam's first steps lr-sized on every weight whatever its gradient:
+    at the config's 1e-3 the first Stepping-Beams iteration from 3603 moved the policy by a KL of
+    5.5 per update and left it so asymmetric that 99.9 % of the mirrored samples were clipped
+    30 iterations later (results/sb_finetune_vs_scratch_cpu.md). A fixed schedule keeps the
+    config's rate. Reset: the iteration counter (the specialist's own, from 0).
     """
     step, meta = checkpoint.read_meta(init)
     checkpoint.check_compatible(meta, meta_expected, init)
     _, restored, _ = checkpoint.restore(init, checkpoint_template(state, meta), step)
     s = restored["training"]
-    return state.replace(policy_params=s.policy_params, value_params=s.value_params,
-                         normalizer=s.normalizer, rnd_predictor_params=s.rnd_predictor_params,
-                         rnd_target_params=s.rnd_target_params), step
+    kept = dict(policy_params=s.policy_params, value_params=s.value_params,
+                normalizer=s.normalizer, rnd_predictor_params=s.rnd_predictor_params,
+                rnd_target_params=s.rnd_target_params, optimizer_state=s.optimizer_state)
+    if trainer.config.ppo.schedule == "adaptive":
+        kept["learning_rate"] = s.learning_rate
+    return state.replace(**kept), step
 
 
 def env_steps_of(meta: dict, ckpt_dir: str) -> int:
@@ -162,7 +169,8 @@ def run(config: config_dict.ConfigDict, workdir: str | pathlib.Path, init: str |
         if init is not None:
             state, init_step = initial_state_from(init, trainer, state, meta)
             state = trainer.place(state)
-            log(f"initialised actor, critic, normalizer and RND from {init} (iteration {init_step})")
+            log(f"initialised actor, critic, normalizer, RND and optimizer from {init} "
+                f"(iteration {init_step}, learning rate {float(state.learning_rate):.1e})")
         baseline = None
         if config.env.curriculum.mode == "relaxed":
             start = time.time()

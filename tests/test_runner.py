@@ -11,6 +11,7 @@ import subprocess
 import sys
 import types
 
+import jax
 import pytest
 
 from agents import checkpoint, runner
@@ -117,8 +118,32 @@ def test_specialist_finetunes_from_the_tiny_generalist(tiny_generalist, tmp_path
     config = s2.get_config("tiny")
     config.run.num_iterations = 1
     runner.run(config, tmp_path, init=str(generalist / "checkpoints"), log=lines.append)
-    assert lines[0].startswith(f"initialised actor, critic, normalizer and RND from {generalist}")
+    assert lines[0].startswith(f"initialised actor, critic, normalizer, RND and optimizer from "
+                               f"{generalist}")
     assert any(line.startswith("it 1/1") for line in lines)
+
+
+def test_a_specialist_keeps_the_generalists_optimizer_and_adaptive_learning_rate(tiny_generalist):
+    generalist, _ = tiny_generalist
+    ckpt = str(generalist / "checkpoints")
+    config = s2.get_config("tiny")
+    env = envs.make(config.env_name, config.env)
+    trainer = runner.Trainer(env, config)
+    meta = checkpoint.meta_of(config, env.observation_size, env.action_size)
+    fresh = trainer.init(jax.random.PRNGKey(1))
+    step, saved_meta = checkpoint.read_meta(ckpt)
+    _, saved, _ = checkpoint.restore(ckpt, runner.checkpoint_template(fresh, saved_meta), step)
+    saved = saved["training"]
+    state, init_step = runner.initial_state_from(ckpt, trainer, fresh, meta)
+    assert init_step == step and int(saved.iteration) == step and int(state.iteration) == 0
+    assert float(state.learning_rate) == float(saved.learning_rate)
+    assert float(saved.learning_rate) != pytest.approx(config.ppo.learning_rate)  # it adapted
+    equal = lambda a, b: all(jax.tree.leaves(jax.tree.map(lambda x, y: bool((x == y).all()), a, b)))
+    assert equal(state.optimizer_state, saved.optimizer_state)
+    assert not equal(fresh.optimizer_state, saved.optimizer_state)  # the moments are not zeros
+    config.ppo.schedule = "fixed"  # a fixed rate is the config's, whatever the generalist's was
+    fixed, _ = runner.initial_state_from(ckpt, runner.Trainer(env, config), fresh, meta)
+    assert float(fixed.learning_rate) == pytest.approx(config.ppo.learning_rate)
 
 
 def test_a_checkpoint_of_another_shape_is_refused(tiny_generalist, tmp_path):
