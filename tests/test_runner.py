@@ -127,6 +127,7 @@ def test_a_specialist_keeps_the_generalists_optimizer_and_adaptive_learning_rate
     generalist, _ = tiny_generalist
     ckpt = str(generalist / "checkpoints")
     config = s2.get_config("tiny")
+    config.ppo.learning_rate = 5e-4  # not 1e-3 x 1.5^k, so never the generalist's adapted rate
     env = envs.make(config.env_name, config.env)
     trainer = runner.Trainer(env, config)
     meta = checkpoint.meta_of(config, env.observation_size, env.action_size)
@@ -137,7 +138,7 @@ def test_a_specialist_keeps_the_generalists_optimizer_and_adaptive_learning_rate
     state, init_step = runner.initial_state_from(ckpt, trainer, fresh, meta)
     assert init_step == step and int(saved.iteration) == step and int(state.iteration) == 0
     assert float(state.learning_rate) == float(saved.learning_rate)
-    assert float(saved.learning_rate) != pytest.approx(config.ppo.learning_rate)  # it adapted
+    assert float(state.learning_rate) != pytest.approx(config.ppo.learning_rate)
     equal = lambda a, b: all(jax.tree.leaves(jax.tree.map(lambda x, y: bool((x == y).all()), a, b)))
     assert equal(state.optimizer_state, saved.optimizer_state)
     assert not equal(fresh.optimizer_state, saved.optimizer_state)  # the moments are not zeros
