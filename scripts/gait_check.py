@@ -13,7 +13,9 @@ step it takes the base's planar velocity v and the unit direction u to the targe
 means over robots and steps of |v|, of v . u (the speed toward the target), of cos<v, u> ("Move in
 Direction"), of 1(|v| < 0.2) ("slow", what "Don't wait" charges) and of the same on the 3-D base
 velocity ("slow_3d", its charge with `rewards.dont_wait.planar=False`), the mean net displacement
-toward the target, and the share of robots that end alive within the success radius (`reached`). A
+toward the target, and the share of robots that end alive within the success radius (`reached`),
+beside the share that were within it at some step and the mean distance left at the end (a robot
+that reaches its target and walks on past it counts in the first, not in `reached`). A
 base that sways earns "Move in Direction" without getting anywhere: then |v| and cos are high while
 v . u and the displacement stay small.
 
@@ -53,7 +55,9 @@ puts a foot into it unless it places its feet.
 `--curiosity` reports the RND reward the checkpoint's own networks would add in training
 (`curiosity_report`), beside the env's reward per step: is the novelty of a gap's edge worth
 anything next to what a fall costs? With `--gaps` or `--crossing` also near the first gap (from
-`GAP_APPROACH` before it to `CROSSED_MARGIN` past it) and elsewhere.
+`GAP_APPROACH` before it to `CROSSED_MARGIN` past it) and elsewhere; always within the success
+radius, slow (< 0.2 m/s) or moving, and outside it: does novelty pay a robot to walk on past its
+target rather than stop there?
 """
 
 from __future__ import annotations
@@ -148,15 +152,40 @@ def crossing_report(along: np.ndarray, acting: np.ndarray, fell: np.ndarray, rea
     return report
 
 
+def last_live_positions(xy: np.ndarray, alive: np.ndarray) -> np.ndarray:
+    """[B, 2] each robot's base position at its first episode's last live step (`xy` [T, B, 2],
+    `alive` [T, B])."""
+    last = np.maximum(alive.sum(axis=0) - 1, 0)
+    return xy[last, np.arange(xy.shape[1])]
+
+
+def target_report(xy: np.ndarray, alive: np.ndarray, target: np.ndarray, radius: float):
+    """Whether each robot ends at its target, and whether it was there at some step before.
+
+    `xy` [T, B, 2] base positions, `alive` [T, B] the first episode's live steps, `target` [B, 2].
+    Returns ([B] reached: alive within `radius` at its last live step, [T, B] within: live steps
+    within `radius`, {"reached", "within_radius_at_some_step", "final_distance_m"} means). A robot
+    within the radius at some step that does not end there walked on past its target.
+    """
+    final_distance = np.linalg.norm(last_live_positions(xy, alive) - target, axis=-1)
+    reached = alive[-1] & (final_distance < radius)
+    within = (np.linalg.norm(xy - target[None], axis=-1) < radius) & alive.astype(bool)
+    return reached, within, {"reached": float(np.mean(reached)),
+                             "within_radius_at_some_step": float(np.mean(within.any(axis=0))),
+                             "final_distance_m": float(np.mean(final_distance))}
+
+
 def curiosity_report(intrinsic: np.ndarray, rewards: np.ndarray, acting: np.ndarray,
-                     fell_now: np.ndarray, near_gap: np.ndarray | None = None) -> dict:
+                     fell_now: np.ndarray, near_gap: np.ndarray | None = None,
+                     splits: dict[str, np.ndarray] | None = None) -> dict:
     """The RND reward per control step beside the env's, over the steps of the first episodes.
 
     `intrinsic`, `rewards` [T, B]: what training would add (`Trainer.intrinsic_reward`) and
     the env's reward; `acting` [T, B] the first episode's steps; `fell_now` [T, B] the steps that
     ended in a fall (their env reward, the termination penalty, is left out of its spread);
-    `near_gap` [T, B] optional steps by the first gap. Means, stds and the 90th percentile;
-    `std_ratio` is the RND reward's std over the env reward's.
+    `near_gap` [T, B] optional steps by the first gap; `splits` {name: [T, B] mask} optional
+    further sets of steps, each reported as `intrinsic_<name>`. Means, stds and the 90th
+    percentile; `std_ratio` is the RND reward's std over the env reward's.
     """
     def stats(x, mask):
         x = x[mask]
@@ -175,6 +204,8 @@ def curiosity_report(intrinsic: np.ndarray, rewards: np.ndarray, acting: np.ndar
         near_gap = near_gap.astype(bool)
         report["intrinsic_near_first_gap"] = stats(intrinsic, acting & near_gap)
         report["intrinsic_elsewhere"] = stats(intrinsic, acting & ~near_gap)
+    for name, mask in (splits or {}).items():
+        report[f"intrinsic_{name}"] = stats(intrinsic, acting & mask.astype(bool))
     return report
 
 
@@ -459,16 +490,15 @@ def main(argv=None):
     alive = rows["alive"]
     means = {k: float(np.sum(rows[k] * alive) / np.sum(alive)) for k in ("speed", "toward", "cos",
                                                                          "slow", "slow_3d")}
-    last = np.maximum(alive.sum(axis=0) - 1, 0)
-    end = rows["xy"][last, np.arange(args.robots)]
+    end = last_live_positions(rows["xy"], alive)
     direction = (target - start) / np.linalg.norm(target - start, axis=-1, keepdims=True)
     means["displacement_toward_m"] = float(np.mean(np.sum((end - start) * direction, axis=-1)))
     means["path_length_m"] = float(np.mean(np.sum(rows["speed"] * alive, axis=0) * env.dt))
     means["seconds_alive"] = float(np.mean(alive.sum(axis=0) * env.dt))
     means["fell"] = float(np.mean(~alive[-1]))
-    radius = float(env_config.task.success_radius)
-    reached = alive[-1] & (np.linalg.norm(end - target, axis=-1) < radius)
-    means["reached"] = float(np.mean(reached))
+    reached, within, arrival = target_report(rows["xy"], alive, target,
+                                             float(env_config.task.success_radius))
+    means.update(arrival)
     report = {"terrain": args.terrain, "set": args.set, "level": args.level,
               "distance": args.distance, "sampled": args.sampled, "std_scale": args.std_scale,
               "hide_pits": args.hide_pits, **means}
@@ -497,9 +527,12 @@ def main(argv=None):
         if args.gaps or args.crossing:
             near_gap = ((along > (near - GAP_APPROACH)[None])
                         & (along < (near + width + CROSSED_MARGIN)[None]))
-        report["curiosity"] = curiosity_report(intrinsic, np.asarray(rows["reward"]),
-                                               np.asarray(rows["acting"]),
-                                               np.asarray(rows["fell_now"]), near_gap)
+        slow = np.asarray(rows["slow"]).astype(bool)
+        report["curiosity"] = curiosity_report(
+            intrinsic, np.asarray(rows["reward"]), np.asarray(rows["acting"]),
+            np.asarray(rows["fell_now"]), near_gap,
+            splits={"within_radius_slow": within & slow, "within_radius_moving": within & ~slow,
+                    "outside_radius": ~within})
     if args.gaps:
         report["first_gap_width_m"] = gap_report(width, reached)
     if args.crossing:

@@ -303,7 +303,8 @@ def test_a_loaded_policy_samples_only_when_asked_and_the_gait_check_diagnostics(
     fell_now = np.array([[0, 0], [1, 0], [0, 0]], bool)
     near_first_gap = np.array([[0, 1], [1, 1], [1, 1]], bool)
     curiosity = gait_check.curiosity_report(intrinsic, env_reward, acting_steps, fell_now,
-                                            near_first_gap)
+                                            near_first_gap, splits={"late": np.array(
+                                                [[0, 0], [1, 0], [1, 1]], bool)})
     assert curiosity["intrinsic_per_step"]["mean"] == pytest.approx(0.3)
     assert curiosity["intrinsic_per_step"]["steps"] == 4
     extrinsic = curiosity["extrinsic_per_step_without_falls"]
@@ -313,6 +314,19 @@ def test_a_loaded_policy_samples_only_when_asked_and_the_gait_check_diagnostics(
     assert curiosity["intrinsic_near_first_gap"]["mean"] == pytest.approx(1.1 / 3)
     assert curiosity["intrinsic_elsewhere"] == {"mean": pytest.approx(0.1), "std": 0.0,
                                                 "p90": pytest.approx(0.1), "steps": 1}
+    assert curiosity["intrinsic_late"]["steps"] == 1  # acting steps only
+    assert curiosity["intrinsic_late"]["mean"] == pytest.approx(0.3)
+    # Arrival: robot 0 ends on its target; robot 1 passes through it and walks on; robot 2 dies
+    # inside the radius: not reached, its distance taken at its last live step.
+    xy = np.array([[[0.0, 0.0], [0.0, 0.0], [0.0, 0.0]],
+                   [[0.9, 0.0], [1.0, 0.0], [1.0, 0.0]],
+                   [[1.0, 0.0], [2.0, 0.0], [5.0, 0.0]]])
+    live = np.array([[1, 1, 1], [1, 1, 1], [1, 1, 0]], bool)
+    reached, within, arrival = gait_check.target_report(xy, live, np.array([[1.0, 0.0]] * 3), 0.5)
+    np.testing.assert_array_equal(reached, [True, False, False])
+    assert within.sum(axis=0).tolist() == [2, 1, 1]
+    assert arrival["within_radius_at_some_step"] == 1.0
+    assert arrival["final_distance_m"] == pytest.approx((0.0 + 1.0 + 0.0) / 3)
     # A wider Gaussian: the std params times the scale, the rest unchanged; only with --sampled.
     wider = networks.scale_action_std(training.policy_params, 2.0)["params"]
     np.testing.assert_allclose(wider["std_param"]["value"],
