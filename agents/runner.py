@@ -219,7 +219,7 @@ def run(config: config_dict.ConfigDict, workdir: str | pathlib.Path, init: str |
             eta = (f"{_format_eta(max(to_limit, 0.0))} (time limit)"
                    if time_limited and to_limit < to_finish else _format_eta(to_finish))
             log(f"it {iteration + 1}/{total} | steps {metrics['env_steps'] / 1e6:.2f}M | "
-                f"{metrics['steps_per_second'] / 1e3:.0f}k steps/s | "
+                f"{metrics['steps_per_second']:,.0f} steps/s | "
                 f"reward {metrics['reward/extrinsic_per_step']:+.4f} "
                 f"(+{metrics['reward/intrinsic_per_step']:.4f} rnd) | "
                 f"return {metrics.get('episode/return', float('nan')):+.2f} | "
