@@ -159,20 +159,33 @@ def last_live_positions(xy: np.ndarray, alive: np.ndarray) -> np.ndarray:
     return xy[last, np.arange(xy.shape[1])]
 
 
-def target_report(xy: np.ndarray, alive: np.ndarray, target: np.ndarray, radius: float):
-    """Whether each robot ends at its target, and whether it was there at some step before.
+def target_report(xy: np.ndarray, alive: np.ndarray, target: np.ndarray, radius: float,
+                  dt: float):
+    """Whether each robot ends at its target, whether it was there at some step before, and when.
 
-    `xy` [T, B, 2] base positions, `alive` [T, B] the first episode's live steps, `target` [B, 2].
-    Returns ([B] reached: alive within `radius` at its last live step, [T, B] within: live steps
-    within `radius`, {"reached", "within_radius_at_some_step", "final_distance_m"} means). A robot
-    within the radius at some step that does not end there walked on past its target.
+    `xy` [T, B, 2] base positions after each control step of `dt` seconds, `alive` [T, B] the
+    first episode's live steps, `target` [B, 2]. Returns ([B] reached: alive within `radius` at
+    its last live step, [T, B] within: live steps within `radius`, a dict of means: "reached",
+    "within_radius_at_some_step", "final_distance_m", "first_within_s" (over the robots that got
+    there), "distance_by_second_m" (over the live robots at the end of each whole second)). A
+    robot within the radius at some step that does not end there walked on past its target; the
+    distance by second tells one that walks straight on from one that wanders and comes back.
     """
     final_distance = np.linalg.norm(last_live_positions(xy, alive) - target, axis=-1)
     reached = alive[-1] & (final_distance < radius)
-    within = (np.linalg.norm(xy - target[None], axis=-1) < radius) & alive.astype(bool)
-    return reached, within, {"reached": float(np.mean(reached)),
-                             "within_radius_at_some_step": float(np.mean(within.any(axis=0))),
-                             "final_distance_m": float(np.mean(final_distance))}
+    distance = np.linalg.norm(xy - target[None], axis=-1)
+    within = (distance < radius) & alive.astype(bool)
+    got_there = within.any(axis=0)
+    first_within = (np.argmax(within, axis=0) + 1) * dt
+    per_second = int(round(1.0 / dt))
+    by_second = [float(np.sum(distance[t] * alive[t]) / max(np.sum(alive[t]), 1))
+                 for t in range(per_second - 1, xy.shape[0], per_second)]
+    return reached, within, {
+        "reached": float(np.mean(reached)),
+        "within_radius_at_some_step": float(np.mean(got_there)),
+        "final_distance_m": float(np.mean(final_distance)),
+        "first_within_s": float(np.mean(first_within[got_there])) if got_there.any() else None,
+        "distance_by_second_m": by_second}
 
 
 def curiosity_report(intrinsic: np.ndarray, rewards: np.ndarray, acting: np.ndarray,
@@ -497,7 +510,7 @@ def main(argv=None):
     means["seconds_alive"] = float(np.mean(alive.sum(axis=0) * env.dt))
     means["fell"] = float(np.mean(~alive[-1]))
     reached, within, arrival = target_report(rows["xy"], alive, target,
-                                             float(env_config.task.success_radius))
+                                             float(env_config.task.success_radius), env.dt)
     means.update(arrival)
     report = {"terrain": args.terrain, "set": args.set, "level": args.level,
               "distance": args.distance, "sampled": args.sampled, "std_scale": args.std_scale,

@@ -322,11 +322,15 @@ def test_a_loaded_policy_samples_only_when_asked_and_the_gait_check_diagnostics(
                    [[0.9, 0.0], [1.0, 0.0], [1.0, 0.0]],
                    [[1.0, 0.0], [2.0, 0.0], [5.0, 0.0]]])
     live = np.array([[1, 1, 1], [1, 1, 1], [1, 1, 0]], bool)
-    reached, within, arrival = gait_check.target_report(xy, live, np.array([[1.0, 0.0]] * 3), 0.5)
+    reached, within, arrival = gait_check.target_report(xy, live, np.array([[1.0, 0.0]] * 3), 0.5,
+                                                        dt=0.5)
     np.testing.assert_array_equal(reached, [True, False, False])
     assert within.sum(axis=0).tolist() == [2, 1, 1]
     assert arrival["within_radius_at_some_step"] == 1.0
     assert arrival["final_distance_m"] == pytest.approx((0.0 + 1.0 + 0.0) / 3)
+    assert arrival["first_within_s"] == pytest.approx(1.0)  # all three at their second step
+    # After 1 s (the second step of 0.5 s): all three alive, 0.1, 0 and 0 m away.
+    assert arrival["distance_by_second_m"] == pytest.approx([0.1 / 3])
     # A wider Gaussian: the std params times the scale, the rest unchanged; only with --sampled.
     wider = networks.scale_action_std(training.policy_params, 2.0)["params"]
     np.testing.assert_allclose(wider["std_param"]["value"],
