@@ -29,7 +29,8 @@ PANELS = (
     ("RND reward / step", [("reward/intrinsic_per_step", "-")]),
     ("episode return", [("episode/return", "-")]),
     ("terrain level (mean, max dashed)", [("level/mean", "-"), ("level/max", "--")]),
-    ("success rate", [("episode/success", "-")]),
+    ("success (arrived at some step dashed)",
+     [("episode/success", "-"), ("episode/arrived", "--")]),
     ("episode length [s]", [("episode/episode_time", "-")]),
     ("falls (share of ended episodes)", [("episode/fell", "-")]),
     ("remaining / start distance", [("episode/distance_ratio", "-")]),
@@ -64,7 +65,8 @@ def run_label(run: pathlib.Path) -> str:
 
 # (column, metric) of `--table`; episode metrics are means over the ended episodes.
 TABLE = (("distance ratio", "episode/distance_ratio"), ("success", "episode/success"),
-         ("falls", "episode/fell"), ("episode [s]", "episode/episode_time"),
+         ("arrived", "episode/arrived"), ("falls", "episode/fell"),
+         ("episode [s]", "episode/episode_time"),
          ("position tracking", "episode/position_tracking"),
          ("heading tracking", "episode/heading_tracking"),
          ("Move in Direction", "episode/move_in_direction"), ("Don't wait", "episode/dont_wait"),
@@ -72,7 +74,8 @@ TABLE = (("distance ratio", "episode/distance_ratio"), ("success", "episode/succ
          ("level max", "level/max"), ("env-steps/s", "steps_per_second"))
 # (column, metric) of `--table` on the lowest level's ended episodes (the per-level metrics).
 LEVEL0_TABLE = (("level-0 distance ratio", "level/distance_ratio"),
-                ("level-0 success", "level/success"), ("level-0 falls", "level/fell"))
+                ("level-0 success", "level/success"), ("level-0 arrived", "level/arrived"),
+                ("level-0 falls", "level/fell"))
 
 
 def _weighted_mean(pairs: list[tuple[float, float]]) -> float:

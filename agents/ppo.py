@@ -37,7 +37,8 @@ from ml_collections import config_dict
 from agents import augment, losses, networks, parallel, rnd
 
 EPISODE_METRICS_PREFIX = "sum/"
-EPISODE_METRICS = ("success", "distance", "distance_ratio", "episode_time", "fell", "blowup")
+EPISODE_METRICS = ("success", "arrived", "distance", "distance_ratio", "episode_time", "fell",
+                   "blowup")
 MATMUL_PRECISIONS = ("default", "tensorfloat32", "bfloat16", "float32")
 
 
@@ -416,13 +417,13 @@ class Trainer:
 
     @staticmethod
     def _per_level_outcomes(data) -> dict:
-        """Success, fall and remaining-distance ratio of the episodes that ended on each level
-        ([num_levels] each, NaN where none ended): the means over all levels mix the curriculum's
-        spread into them."""
+        """Success, arrival, fall and remaining-distance ratio of the episodes that ended on each
+        level ([num_levels] each, NaN where none ended): the means over all levels mix the
+        curriculum's spread into them."""
         ended = data["done"][..., None] * data["metrics"]["level_hist"]  # [T, B, L]
         count = jnp.sum(ended, axis=(0, 1))
         out = {"level/episodes": count}
-        for name in ("success", "fell", "distance_ratio"):
+        for name in ("success", "arrived", "fell", "distance_ratio"):
             total = jnp.sum(data["metrics"][name][..., None] * ended, axis=(0, 1))
             out["level/" + name] = jnp.where(count > 0, total / jnp.maximum(count, 1.0), jnp.nan)
         return out

@@ -216,6 +216,7 @@ class NavigationEnv(Env):
         metrics.update(self._episode_metrics(info, jnp.zeros(()), jnp.zeros((), bool),
                                              jnp.zeros((), bool), jnp.ones(())))
         metrics["blowup"] = jnp.zeros(())
+        metrics["arrived"] = jnp.zeros(())
         return State(pipeline_state=data, obs=self._observe(data, info, obs_key),
                      reward=jnp.zeros(()), done=jnp.zeros(()), metrics=metrics, info=info)
 
@@ -263,16 +264,18 @@ class NavigationEnv(Env):
         sums = {k: state.metrics["sum/" + k] * (1.0 - state.done) + v for k, v in terms.items()}
         success, progress, distance = self._outcome(data, info, fell, time_out)
         success = success & ~blowup
+        arrived = info["arrived"] | (self._at_goal(data, info) & ~fell)
         blown_progress, blown_distance = self._blowup_outcome(info)
         progress = jnp.where(blowup, blown_progress, progress)
         distance = jnp.where(blowup, blown_distance, distance)
         metrics = {"sum/" + k: v for k, v in sums.items()}
         metrics.update(self._episode_metrics(info, distance, success, fell, progress))
         metrics["blowup"] = blowup.astype(jnp.float32)
+        metrics["arrived"] = arrived.astype(jnp.float32)
         info = self._advance_task(info, physical)
 
-        info.update(rng=rng, last_action=action, prev_base_vel=qvel[:6], prev_feet_pos=feet_pos,
-                    prev_feet_vel=feet_vel)
+        info.update(rng=rng, arrived=arrived, last_action=action, prev_base_vel=qvel[:6],
+                    prev_feet_pos=feet_pos, prev_feet_vel=feet_vel)
         next_band = self._next_band(info, success, progress, band_key)
         variant_key, episode_key = jax.random.split(reset_key)
         variant = jax.random.randint(variant_key, (), 0, self.grid.num_variants)
@@ -295,7 +298,8 @@ class NavigationEnv(Env):
         info.update(target_pos=jnp.asarray(target_pos, jnp.float32),
                     target_heading=wrap_angle(jnp.asarray(target_heading, jnp.float32)),
                     episode_length=now + jnp.round(time_left / self.dt) * self.dt,
-                    start_distance=jnp.linalg.norm(target_pos - state.pipeline_state.qpos[:2]))
+                    start_distance=jnp.linalg.norm(target_pos - state.pipeline_state.qpos[:2]),
+                    arrived=jnp.zeros((), bool))
         obs_key, info["rng"] = jax.random.split(info["rng"])
         return state.replace(obs=self._observe(state.pipeline_state, info, obs_key), info=info)
 
@@ -342,10 +346,17 @@ class NavigationEnv(Env):
             to_target=to_target / (distance + 1e-6), **physical)
         return rewards.compute(inputs, self.config.rewards, self.dt)
 
+    def _at_goal(self, data, info):
+        """Whether the robot stands where success is counted (within the success radius of the
+        target); an episode succeeds at its time-out there, and `arrived` records that it was
+        there at some step: one that arrived and did not succeed walked on or fell."""
+        distance = jnp.linalg.norm(info["target_pos"] - data.qpos[:2])
+        return distance < self.config.task.success_radius
+
     def _outcome(self, data, info, fell, time_out):
         """(success, progress ratio for the curriculum, distance to the target) of this step."""
         distance = jnp.linalg.norm(info["target_pos"] - data.qpos[:2])
-        success = time_out & ~fell & (distance < self.config.task.success_radius)
+        success = time_out & ~fell & self._at_goal(data, info)
         return success, distance / info["start_distance"], distance
 
     def _blowup_outcome(self, info):
@@ -461,7 +472,7 @@ class NavigationEnv(Env):
         info = dict(band=band, variant=variant, step=jnp.zeros((), jnp.int32),
                     episode_length=length, last_action=jnp.zeros(anymal_d.NUM_JOINTS),
                     prev_base_vel=jnp.zeros(6), prev_feet_pos=data.site_xpos[self._foot_sites],
-                    prev_feet_vel=jnp.zeros((4, 3)), physics=physics,
+                    prev_feet_vel=jnp.zeros((4, 3)), physics=physics, arrived=jnp.zeros((), bool),
                     **self._sample_task(keys[3], xy, travel))
         return data, info
 

@@ -137,13 +137,17 @@ class VelocityEnv(navigation.NavigationEnv):
         return dict(info, air_time=jnp.where(contact, 0.0, info["air_time"] + self.dt),
                     prev_joint_vel=physical["joint_vel"])
 
-    def _outcome(self, data, info, fell, time_out):
-        """Success: no fall by the time-out, having walked at least the shortest target distance
-        (`task.target_distance[0]`; evaluate.py sets it to the distance tested); progress and
-        distance: metres walked from the spawn point."""
+    def _at_goal(self, data, info):
+        """Having walked at least the shortest target distance (`task.target_distance[0]`;
+        evaluate.py sets it to the distance tested) from the spawn point."""
         walked = jnp.linalg.norm(data.qpos[:2] - info["start_pos"])
-        success = time_out & ~fell & (walked >= self.config.task.target_distance[0])
-        return success, walked, walked
+        return walked >= self.config.task.target_distance[0]
+
+    def _outcome(self, data, info, fell, time_out):
+        """Success: no fall by the time-out, at the goal (`_at_goal`); progress and distance:
+        metres walked from the spawn point."""
+        walked = jnp.linalg.norm(data.qpos[:2] - info["start_pos"])
+        return time_out & ~fell & self._at_goal(data, info), walked, walked
 
     def _blowup_outcome(self, info):
         return jnp.zeros(()), jnp.zeros(())

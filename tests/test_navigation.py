@@ -102,6 +102,24 @@ def test_standing_at_the_target_collects_the_full_tracking_rewards(flat_env, fla
     assert float(state.metrics["sum/position_tracking"]) == pytest.approx(10.0, rel=2e-3)
     assert float(state.metrics["sum/heading_tracking"]) == pytest.approx(5.0, rel=2e-3)
     assert float(state.metrics["sum/termination"]) == 0.0
+    assert float(state.metrics["arrived"]) == 1.0
+
+
+def test_arrived_counts_a_robot_that_was_at_its_target_and_left_it(flat_env, flat_step):
+    """`arrived` (within the success radius at some step) against `success` (there at the end):
+    the training log tells a policy that walks on past its target from one that never gets there."""
+    state = flat_step(_stand_on_target(flat_env, jax.random.PRNGKey(7)), jnp.zeros(12))
+    assert bool(state.info["arrived"]) and float(state.metrics["arrived"]) == 1.0
+    info = dict(state.info, target_pos=state.info["target_pos"] + jnp.array([4.0, 0.0]))
+    state = state.replace(info=info)  # the target moves away, as if the robot walked on
+    while not float(state.done):
+        state = flat_step(state, jnp.zeros(12))
+    assert float(state.metrics["success"]) == 0.0 and float(state.metrics["fell"]) == 0.0
+    assert float(state.metrics["arrived"]) == 1.0
+    assert not bool(state.info["arrived"])  # the fresh episode starts without
+    retargeted = flat_env.retarget(state.replace(info=dict(state.info, arrived=jnp.array(True))),
+                                   jnp.zeros(2), jnp.zeros(()), jnp.array(3.0))
+    assert not bool(retargeted.info["arrived"])  # a new waypoint is not reached yet
 
 
 def test_a_fall_is_penalised_once(flat_env, flat_step):
@@ -133,6 +151,7 @@ def test_standing_for_the_whole_episode_beats_falling_at_once(flat_env, flat_ste
         if float(state.done):
             break
     assert float(state.metrics["fell"]) == 0.0 and float(state.metrics["success"]) == 0.0
+    assert float(state.metrics["arrived"]) == 0.0
     fall = flat_env.config.rewards.termination.weight
     assert episode_return < fall * flat_env.dt  # standing: about -5, below the dt-scaled fall
     assert fall < 5.0 * episode_return  # and several times better than the fall as charged now
