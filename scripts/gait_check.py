@@ -15,9 +15,11 @@ Direction"), of 1(|v| < 0.2) ("slow", what "Don't wait" charges) and of the same
 velocity ("slow_3d", its charge with `rewards.dont_wait.planar=False`), the mean net displacement
 toward the target, and the share of robots that end alive within the success radius (`reached`),
 beside the share that were within it at some step and the mean distance left at the end (a robot
-that reaches its target and walks on past it counts in the first, not in `reached`). A
-base that sways earns "Move in Direction" without getting anywhere: then |v| and cos are high while
-v . u and the displacement stay small.
+that reaches its target and walks on past it counts in the first, not in `reached`), when they
+first got there and how far they were at each second, and the same split by the turn on the spot
+that the target heading asks for on arrival (`by_turn`). A base that sways earns "Move in
+Direction" without getting anywhere: then |v| and cos are high while v . u and the displacement
+stay small.
 
 `--hide-pits` replaces the height-scan entries over pits (more than 0.5 m, `tiles.PIT_THRESHOLD`,
 below the scan's median) by the median before the policy sees them: a robot that stops at gaps
@@ -76,7 +78,7 @@ import bench  # noqa: E402
 import envs  # noqa: E402
 import evaluate  # noqa: E402
 from agents import augment, networks  # noqa: E402
-from envs import anymal_d  # noqa: E402
+from envs import anymal_d, navigation  # noqa: E402
 from terrains import scan as terrain_scan  # noqa: E402
 from terrains import tiles  # noqa: E402
 
@@ -186,6 +188,38 @@ def target_report(xy: np.ndarray, alive: np.ndarray, target: np.ndarray, radius:
         "final_distance_m": float(np.mean(final_distance)),
         "first_within_s": float(np.mean(first_within[got_there])) if got_there.any() else None,
         "distance_by_second_m": by_second}
+
+
+# rad, |target heading - yaw| on arrival: 3603's arrivals on flat ground all came within 60 degrees.
+TURN_BINS = (0.0, np.pi / 12, np.pi / 6, np.pi / 3, np.pi + 1e-6)
+
+
+def turn_report(xy: np.ndarray, alive: np.ndarray, target: np.ndarray, heading_error: np.ndarray,
+                radius: float, dt: float) -> dict:
+    """`target_report`'s means for the robots that got within `radius` of their target, per bin
+    of the turn on the spot that the target heading then asks for.
+
+    `heading_error` [T, B] the target heading minus the base yaw (rad, wrapped) after each step;
+    the robots are binned by its size at their first live step within the radius (`TURN_BINS`),
+    and each bin also gets its mean |heading error| at the last live step. If the turn drags
+    robots off their targets, fewer of them stay the larger the turn.
+    """
+    _, within, _ = target_report(xy, alive, target, radius, dt)
+    arrived = within.any(axis=0)
+    robots = np.arange(xy.shape[1])
+    turn = np.abs(heading_error[np.argmax(within, axis=0), robots])
+    final_turn = np.abs(heading_error[np.maximum(alive.sum(axis=0) - 1, 0), robots])
+    report = {"never_within": int((~arrived).sum())}
+    for low, high in zip(TURN_BINS[:-1], TURN_BINS[1:]):
+        mine = arrived & (turn >= low) & (turn < high)
+        name = f"{np.degrees(low):.0f}-{np.degrees(min(high, np.pi)):.0f} deg"
+        if not mine.any():
+            report[name] = {"robots": 0}
+            continue
+        _, _, means = target_report(xy[:, mine], alive[:, mine], target[mine], radius, dt)
+        report[name] = {"robots": int(mine.sum()), **means,
+                        "final_heading_error_rad": float(final_turn[mine].mean())}
+    return report
 
 
 def curiosity_report(intrinsic: np.ndarray, rewards: np.ndarray, acting: np.ndarray,
@@ -479,6 +513,9 @@ def main(argv=None):
                    "slow_3d": (jnp.linalg.norm(state.pipeline_state.qvel[:, :3], axis=-1) < 0.2
                                ).astype(jnp.float32),
                    "xy": state.pipeline_state.qpos[:, :2], "alive": alive,
+                   "heading_error": navigation.wrap_angle(
+                       state.info["target_heading"]
+                       - jax.vmap(navigation.yaw_of)(state.pipeline_state.qpos[:, 3:7])),
                    "obs": obs, "reward": state.reward, "acting": acting}
             if args.contacts:
                 contact = state.pipeline_state._impl.contact
@@ -512,6 +549,8 @@ def main(argv=None):
     reached, within, arrival = target_report(rows["xy"], alive, target,
                                              float(env_config.task.success_radius), env.dt)
     means.update(arrival)
+    means["by_turn"] = turn_report(rows["xy"], alive, target, rows["heading_error"],
+                                   float(env_config.task.success_radius), env.dt)
     report = {"terrain": args.terrain, "set": args.set, "level": args.level,
               "distance": args.distance, "sampled": args.sampled, "std_scale": args.std_scale,
               "hide_pits": args.hide_pits, **means}

@@ -331,6 +331,18 @@ def test_a_loaded_policy_samples_only_when_asked_and_the_gait_check_diagnostics(
     assert arrival["first_within_s"] == pytest.approx(1.0)  # all three at their second step
     # After 1 s (the second step of 0.5 s): all three alive, 0.1, 0 and 0 m away.
     assert arrival["distance_by_second_m"] == pytest.approx([0.1 / 3])
+    # Binned by the turn asked on arrival (each robot's second step): 5, 45 and 90 degrees; a
+    # fourth robot that never gets there is counted apart.
+    xy4 = np.concatenate([xy, np.full((3, 1, 2), 9.0)], axis=1)
+    live4 = np.concatenate([live, np.ones((3, 1), bool)], axis=1)
+    turn = np.radians(np.array([[10.0, -90.0, 170.0, 0.0], [5.0, -45.0, 90.0, 0.0],
+                                [0.0, 0.0, 150.0, 0.0]]))
+    by_turn = gait_check.turn_report(xy4, live4, np.array([[1.0, 0.0]] * 4), turn, 0.5, dt=0.5)
+    assert by_turn.pop("never_within") == 1
+    assert [b["robots"] for b in by_turn.values()] == [1, 0, 1, 1]
+    assert by_turn["0-15 deg"]["reached"] == 1.0  # robot 0 stays
+    assert by_turn["30-60 deg"]["reached"] == 0.0  # robot 1 walks on
+    assert by_turn["60-180 deg"]["final_heading_error_rad"] == pytest.approx(np.radians(90.0))
     # A wider Gaussian: the std params times the scale, the rest unchanged; only with --sampled.
     wider = networks.scale_action_std(training.policy_params, 2.0)["params"]
     np.testing.assert_allclose(wider["std_param"]["value"],
