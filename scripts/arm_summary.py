@@ -14,9 +14,11 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 
 from plot_training import level0_mean, read_metrics  # noqa: E402  (read_metrics drops repeats)
 
-KEYS = ("episode/distance_ratio", "episode/success", "episode/fell", "episode/episode_time",
-        "episode/return", "episode/move_in_direction", "level/mean", "action_std")
-LEVEL0_KEYS = ("level/distance_ratio", "level/success", "level/fell")
+KEYS = ("episode/distance_ratio", "episode/success", "episode/arrived", "episode/fell",
+        "episode/episode_time", "episode/return", "episode/position_tracking",
+        "episode/stand_still", "episode/move_in_direction", "level/mean", "action_std",
+        "reward/intrinsic_per_step")
+LEVEL0_KEYS = ("level/distance_ratio", "level/success", "level/arrived", "level/fell")
 
 
 def main(work: pathlib.Path, names: list[str]) -> None:
