@@ -68,7 +68,13 @@ def default_config() -> config_dict.ConfigDict:
                  # its own. "bfloat16" trades accuracy of the gradient for speed on GPUs.
                  matmul_precision="default"),
         rnd=dict(enabled=True, predictor_hidden_sizes=(128, 128), target_hidden_sizes=(256, 256),
-                 output_size=16, reward_weight=1.0, loss_weight=1.0),
+                 output_size=16, reward_weight=1.0, loss_weight=1.0,
+                 # False: no curiosity for the rest of an episode once the env's "arrived"
+                 # metric is set (within the success radius at some step). On flat ground,
+                 # curiosity paid after arrival competes with holding the target: from 3603 an arm
+                 # at 1.0 relearnt the hold to 44.5 % of 2 m targets, one at 0 to 66.0 %
+                 # (results/homing_cpu.md). Sticky, so that leaving the target does not pay.
+                 pays_after_arrival=True),
         augment=dict(enabled=True, mirrors=augment.MIRRORS),
     ))
 
@@ -335,9 +341,7 @@ class Trainer:
         "old_log_prob", "reward", "done" [T, B]); `last_obs` [B, O]: the observation after it.
         """
         p = self.config.ppo
-        intrinsic = jnp.zeros_like(data["reward"])
-        if self.config.rnd.enabled:
-            intrinsic = self.intrinsic_reward(state, data["obs"], data["action"])
+        intrinsic = self.curiosity(state, data)
         rewards = data["reward"] + intrinsic
 
         # The loss uses the statistics the rollout acted with, and this rollout's observations
@@ -376,6 +380,21 @@ class Trainer:
         state = state.replace(normalizer=running_statistics.update(normalizer, data["obs"]),
                               iteration=state.iteration + 1)
         return state, parts, intrinsic, raw_advantage
+
+    def curiosity(self, state: TrainingState, data) -> jax.Array:
+        """[T, B] the curiosity reward of a rollout's steps (`data` as in `learn`, its "metrics"
+        [T, B] after each step): zero without RND, and zero after arrival unless
+        `rnd.pays_after_arrival`."""
+        if not self.config.rnd.enabled:
+            return jnp.zeros_like(data["reward"])
+        intrinsic = self.intrinsic_reward(state, data["obs"], data["action"])
+        if self.config.rnd.pays_after_arrival:
+            return intrinsic
+        if "arrived" not in data["metrics"]:
+            raise ValueError(
+                "rnd.pays_after_arrival=False needs the env's per-step metric 'arrived', and "
+                f"{type(self.env).__name__} reports only {sorted(data['metrics'])}")
+        return intrinsic * (1.0 - data["metrics"]["arrived"])
 
     def intrinsic_reward(self, state: TrainingState, obs, action) -> jax.Array:
         """[...] the curiosity reward added to each step's, `rnd.reward_weight * error(s, a)`, from

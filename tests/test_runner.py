@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import gzip
 import json
 import os
@@ -192,6 +193,23 @@ def test_a_loaded_policy_samples_only_when_asked_and_the_gait_check_diagnostics(
                               training.normalizer, obs, actions)
     np.testing.assert_allclose(trainer.intrinsic_reward(training, obs, actions),
                                config.rnd.reward_weight * np.asarray(error), rtol=1e-6)
+    # A rollout's curiosity: every step by default; with rnd.pays_after_arrival=False none from
+    # the step after which the env's "arrived" is set (robot 1 from step 2, robot 2 never).
+    arrived = np.zeros((6, 3), np.float32)
+    arrived[2:, 1] = 1.0
+    rollout = dict(obs=obs, action=actions, reward=np.zeros((6, 3), np.float32),
+                   metrics={"arrived": arrived})
+    full = np.asarray(trainer.intrinsic_reward(training, obs, actions))
+    np.testing.assert_allclose(trainer.curiosity(training, rollout), full, rtol=1e-6)
+    strict = copy.copy(trainer)
+    strict.config = copy.deepcopy(trainer.config)
+    strict.config.rnd.pays_after_arrival = False
+    stopped = np.asarray(strict.curiosity(training, rollout))
+    np.testing.assert_allclose(stopped[:, [0, 2]], full[:, [0, 2]], rtol=1e-6)
+    np.testing.assert_allclose(stopped[:2, 1], full[:2, 1], rtol=1e-6)
+    assert np.all(stopped[2:, 1] == 0.0) and np.all(full[2:, 1] > 0.0)
+    with pytest.raises(ValueError, match="needs the env's per-step metric 'arrived'"):
+        strict.curiosity(training, dict(rollout, metrics={}))
     np.testing.assert_array_equal(mean(obs[0]), mean(obs[0], key))
     np.testing.assert_array_equal(sampled(obs[0], key), sampled(obs[0], key))
     assert not np.allclose(sampled(obs[0], key), mean(obs[0]))
