@@ -379,13 +379,15 @@ def main(argv=None):
         row = bench_env(env, num_envs, args.steps, action_noise=args.action_noise)
         print(f"{num_envs:>7} {row['physics_steps_per_s']:>16,.0f} {row['env_steps_per_s']:>12,.0f} "
               f"{row['env_over_physics_time']:>17.3f}", flush=True)
+        report["results"].append(row)
+        # Written before the training iteration is timed: a run cut short there keeps (a) and (b).
+        args.out.write_text(json.dumps(report, indent=2))
         if args.train:
             row.update(bench_train(env, train_config, num_envs))
             row["train_over_physics_rate"] = row["train_steps_per_s"] / row["physics_steps_per_s"]
             print(f"{'':>7} training iteration: {row['train_steps_per_s']:,.0f} env-steps/s "
                   f"({row['train_over_physics_rate']:.2f} x physics)", flush=True)
-        report["results"].append(row)
-        args.out.write_text(json.dumps(report, indent=2))  # after every size: partial runs count
+            args.out.write_text(json.dumps(report, indent=2))  # after every size: partial runs count
     print(args.out)
 
 

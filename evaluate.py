@@ -3,6 +3,7 @@ waypoint following and push recovery.
 
     python evaluate.py --ckpt DIR --terrain stones_everywhere --levels 0-9 --distance 6 --trials 1000
     python evaluate.py --ckpt DIR --terrain stones_everywhere --level 9 --distances 1,2,3,4,5,6
+    python evaluate.py --ckpt DIR1 DIR2 ... --levels 0-9 --distance 6   (one curve each)
     python evaluate.py --transfer --ckpts se=DIR s2=DIR bb=DIR sb=DIR [--trials 200]
     python evaluate.py --ckpt DIR --waypoints --level 9 [--count 6 --radius 2 --segment-time 4]
     python evaluate.py --ckpt DIR --push --level 5 --distance 6 [--forces 0,25,50,75,100,150]
@@ -18,8 +19,13 @@ with `--trials` robots per level (1000 by default, spread evenly over its tiles)
 heightfield and one batch. The policy acts deterministically (the Gaussian's mean); observation noise
 and the physical randomization of training stay on, pushes are off. Writes a JSON and a PNG.
 
+Several `--ckpt` directories give one curve each, every checkpoint tested as its own run trained
+it; checkpoints of one run share the test and its compile.
+
 The transfer matrix (the paper's Fig. 10): for each policy and terrain type, the highest level whose
-success rate over 3.5 m is at least 80 %; -1 ("<0") when even level 0 is below 80 %.
+success rate over 3.5 m is at least 80 %; -1 ("<0") when even level 0 is below 80 %. Every policy
+meets the same test on a terrain, set up from the config trained on it (`configs.for_terrain`: its
+episode length, spawn and target headings, randomization), so all share one compile per terrain.
 
 Waypoint following (Fig. 5): courses of target positions and headings around the spawn point
 (`follow_waypoints`); the fraction of waypoints reached, of courses completed, falls, and a top view
@@ -30,12 +36,14 @@ episode, a horizontal force acts on all four feet for 0.4 s (`push_recovery`), p
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import datetime
 import json
 import math
 import pathlib
 import time
 import types
+from typing import Any, Callable
 
 import jax
 import jax.numpy as jnp
@@ -46,6 +54,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from ml_collections import config_dict  # noqa: E402
 
+import configs  # noqa: E402
 import envs  # noqa: E402
 from agents import checkpoint, runner  # noqa: E402
 from agents.ppo import Trainer  # noqa: E402
@@ -90,6 +99,34 @@ def load_policy(ckpt_dir: str, deterministic: bool = True):
     return config, lambda obs, rng=None: policy(obs, rng)
 
 
+@dataclasses.dataclass(frozen=True)
+class Actor:
+    """A checkpoint's deterministic policy, split into a function and its parameters:
+    `act(params, obs [..., O]) -> action [..., A]`. Checkpoints whose networks have the same sizes
+    share one `act`, so an evaluation compiled for one runs the others without compiling again
+    (the transfer matrix: 4 compiles, one per terrain, instead of 16)."""
+    config: Any  # the training config
+    act: Callable
+    params: Any  # (observation normalizer, actor params)
+    label: str
+
+    def __call__(self, obs, rng=None):
+        return self.act(self.params, obs)
+
+
+_ACTS: dict[tuple, Callable] = {}  # network sizes -> the first such checkpoint's `Trainer.act`
+
+
+def load_actor(ckpt_dir: str) -> Actor:
+    """The deterministic policy of a run's latest checkpoint, as an `Actor`."""
+    config, trainer, training = load_training(ckpt_dir)
+    p = config.ppo
+    sizes = (trainer.env.observation_size, trainer.env.action_size,
+             tuple(p.policy_hidden_sizes), tuple(p.value_hidden_sizes), p.activation)
+    act = _ACTS.setdefault(sizes, trainer.act)
+    return Actor(config, act, (training.normalizer, training.policy_params), policy_label(ckpt_dir))
+
+
 def eval_env_config(train_config, terrain: str, levels, distance: float, num_terrains: int):
     """The training env config, set up for a fixed-distance test on `levels` of `terrain`."""
     c = config_dict.ConfigDict(train_config.env.to_dict())
@@ -105,20 +142,51 @@ def eval_env_config(train_config, terrain: str, levels, distance: float, num_ter
     return c
 
 
-def _first_episodes(env, policy, keys, bands, force=None):
+_ENVS: dict[str, Any] = {}  # env name and config (JSON) -> the env built from them
+_EPISODES: dict[tuple, Callable] = {}  # (env, act) -> the jitted `episodes` of `_first_episodes`
+compilations = 0  # how many times `_first_episodes` has traced its episodes (tests read it)
+
+
+def eval_env(env_name: str, env_config):
+    """The env of `env_name` on `env_config`, built once per config: every policy tested on the
+    same config then shares its terrain and its compiled episodes."""
+    key = env_name + env_config.to_json()
+    if key not in _ENVS:
+        _ENVS[key] = envs.make(env_name, env_config)
+    return _ENVS[key]
+
+
+def _first_episodes(env, actor: Actor, keys, bands, force=None):
     """[n] success and [n] fall of each robot's first episode on tile band `bands` [n].
 
     `force(state) -> [n, 3]`, if given, is the push (N, world frame) on each robot's feet during
-    the step to come (`NavigationEnv.push_feet`)."""
+    the step to come (`NavigationEnv.push_feet`). Without one, the compiled episodes are kept per
+    env and `actor.act`, for the next actor of the same network sizes."""
+    if force is not None:
+        episodes = _episodes(env, actor.act, force)
+    else:
+        if (id(env), actor.act) not in _EPISODES:
+            _EPISODES[id(env), actor.act] = _episodes(env, actor.act, None)
+        episodes = _EPISODES[id(env), actor.act]
+    success, fell, finished = jax.device_get(episodes(actor.params, keys, bands))
+    if not finished.all():
+        raise RuntimeError("some episodes did not end within the episode length")
+    return success, fell
+
+
+def _episodes(env, act, force):
+    """The jitted (actor params, keys [n], bands [n]) -> ([n] success, [n] fall, [n] ended)."""
     @jax.jit
-    def episodes(keys, bands):
+    def episodes(params, keys, bands):
+        global compilations
+        compilations += 1
         state = jax.vmap(env.reset_on_band)(keys, bands)
 
         def one_step(carry, _):
             state, success, fell, finished = carry
             if force is not None:
                 state = jax.vmap(env.push_feet)(state, force(state))
-            state = jax.vmap(env.step)(state, policy(state.obs))
+            state = jax.vmap(env.step)(state, act(params, state.obs))
             ended = state.done.astype(bool) & ~finished
             success = jnp.where(ended, state.metrics["success"], success)
             fell = jnp.where(ended, state.metrics["fell"], fell)
@@ -129,26 +197,26 @@ def _first_episodes(env, policy, keys, bands, force=None):
         (_, success, fell, finished), _ = jax.lax.scan(one_step, init, None,
                                                        length=env.max_episode_steps + 1)
         return success, fell, finished
-
-    success, fell, finished = jax.device_get(episodes(keys, bands))
-    if not finished.all():
-        raise RuntimeError("some episodes did not end within the episode length")
-    return success, fell
+    return episodes
 
 
-def success_rates(policy, train_config, terrain: str, levels, distance: float, trials: int,
+def success_rates(actor: Actor, train_config, terrain: str, levels, distance: float, trials: int,
                   num_terrains: int, seed: int = 0) -> dict[int, float]:
-    """Success rate per level: `trials` robots on each level, one episode each."""
-    env = envs.make(train_config.env_name,
-                    eval_env_config(train_config, terrain, levels, distance, num_terrains))
+    """Success rate per level: `trials` robots on each level, one episode each, on the test set
+    up from `train_config` (the actor's own, or the terrain's for the transfer matrix)."""
+    if actor.config.env_name != train_config.env_name:
+        raise ValueError(f"{actor.label} was trained on the {actor.config.env_name!r} env; this "
+                         f"test runs the {train_config.env_name!r} env")
+    env = eval_env(train_config.env_name,
+                   eval_env_config(train_config, terrain, levels, distance, num_terrains))
     bands = jnp.repeat(jnp.arange(len(levels), dtype=jnp.int32), trials)
     keys = jax.random.split(jax.random.PRNGKey(seed), bands.shape[0])
-    success, _ = _first_episodes(env, policy, keys, bands)
+    success, _ = _first_episodes(env, actor, keys, bands)
     rates = success.reshape(len(levels), trials).mean(axis=1)
     return {int(level): float(rate) for level, rate in zip(levels, rates)}
 
 
-def push_recovery(policy, train_config, terrain: str, level: int, distance: float, forces,
+def push_recovery(actor: Actor, train_config, terrain: str, level: int, distance: float, forces,
                   trials: int, num_terrains: int, seed: int = 0,
                   duration: float = PUSH_DURATION) -> dict[str, dict[str, float]]:
     """Success and fall rates per push force, the paper's Fig. 6 as a benchmark.
@@ -175,7 +243,7 @@ def push_recovery(policy, train_config, terrain: str, level: int, distance: floa
         on = (now >= onset) & (now < onset + duration)
         return jnp.where(on[:, None], magnitude[:, None] * direction, 0.0)
 
-    success, fell = _first_episodes(env, policy, keys, jnp.zeros(keys.shape[0], jnp.int32), force)
+    success, fell = _first_episodes(env, actor, keys, jnp.zeros(keys.shape[0], jnp.int32), force)
     success = success.reshape(-1, trials).mean(axis=1)
     fell = fell.reshape(-1, trials).mean(axis=1)
     return {"success_by_force": {f"{f:g}": float(v) for f, v in zip(forces.tolist(), success)},
@@ -308,6 +376,18 @@ def transfer_value(rates: dict[int, float]) -> int:
     return best
 
 
+def _distinct_labels(actors: list[Actor]) -> list[Actor]:
+    """The actors with a "-2", "-3" ... after a label already taken (two runs' folders of one
+    name), so that no curve or JSON entry hides another."""
+    seen: dict[str, int] = {}
+    out = []
+    for actor in actors:
+        seen[actor.label] = seen.get(actor.label, 0) + 1
+        count = seen[actor.label]
+        out.append(actor if count == 1 else dataclasses.replace(actor, label=f"{actor.label}-{count}"))
+    return out
+
+
 def policy_label(ckpt: str) -> str:
     """A checkpoint folder's name in a plot's legend: its own, or its run's for a workdir's
     `checkpoints` folder (every training run's), which would otherwise all read "checkpoints"."""
@@ -349,7 +429,9 @@ def _plot_matrix(matrix: dict, policies, terrain_names, out: pathlib.Path):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    parser.add_argument("--ckpt", help="a run's checkpoint directory")
+    parser.add_argument("--ckpt", nargs="+", default=[],
+                        help="a run's checkpoint directory; several for success vs level or "
+                             "distance, one line each (each tested as its own run trained it)")
     parser.add_argument("--terrain", default="stones_everywhere", choices=tiles.TERRAIN_TYPES)
     parser.add_argument("--levels", default="0-9", help="e.g. 0-9 or 0,5,9")
     parser.add_argument("--distance", type=float, default=6.0)
@@ -384,6 +466,8 @@ def main(argv=None):
         forces = [float(f) for f in args.forces.split(",")]
     except ValueError:
         parser.error(f"--forces must be comma-separated numbers (N), got {args.forces!r}")
+    if len(args.ckpt) > 1 and (args.waypoints or args.push):
+        parser.error("--waypoints and --push take one --ckpt")
     args.out.mkdir(parents=True, exist_ok=True)
     settings = {k: (str(v) if isinstance(v, pathlib.Path) else v) for k, v in vars(args).items()}
     settings.update(date=datetime.date.today().isoformat(), device=jax.devices()[0].device_kind)
@@ -393,12 +477,16 @@ def main(argv=None):
         pairs = [p.split("=", 1) for p in args.ckpts]
         if not pairs or any(len(p) != 2 for p in pairs):
             parser.error("--transfer needs --ckpts NAME=DIR [NAME=DIR ...]")
-        matrix, rates = {}, {}
-        for name, directory in pairs:
-            config, policy = load_policy(directory)
-            matrix[name], rates[name] = {}, {}
-            for terrain in tiles.TERRAIN_TYPES:
-                r = success_rates(policy, config, terrain, list(range(tiles.NUM_LEVELS)),
+        if len({name for name, _ in pairs}) < len(pairs):
+            parser.error(f"--ckpts names must differ, got {[name for name, _ in pairs]}")
+        actors = {name: load_actor(directory) for name, directory in pairs}
+        matrix, rates = {name: {} for name in actors}, {name: {} for name in actors}
+        # Every policy meets the same test on a terrain, set up from the config trained on it
+        # (its episode length, spawn yaw, randomization), and shares one compile there.
+        for terrain in tiles.TERRAIN_TYPES:
+            test_config = configs.for_terrain(terrain)
+            for name, actor in actors.items():
+                r = success_rates(actor, test_config, terrain, list(range(tiles.NUM_LEVELS)),
                                   TRANSFER_DISTANCE, args.trials, args.terrains, args.seed)
                 rates[name][terrain] = r
                 matrix[name][terrain] = transfer_value(r)
@@ -410,10 +498,11 @@ def main(argv=None):
     elif args.waypoints or args.push:
         if not args.ckpt:
             parser.error("--waypoints and --push need --ckpt")
-        config, policy = load_policy(args.ckpt)
+        actor = load_actor(args.ckpt[0])
+        config = actor.config
         if args.waypoints:
             summary, _, trace, points, headings = follow_waypoints(
-                policy, config, args.terrain, args.level, args.count, args.radius,
+                actor, config, args.terrain, args.level, args.count, args.radius,
                 args.segment_time, args.trials, args.terrains, args.seed)
             print(" | ".join(f"{k} {v}" for k, v in summary.items()), flush=True)
             stem = args.name or f"waypoints_{args.terrain}_level{args.level}"
@@ -422,7 +511,7 @@ def main(argv=None):
                           f"{args.terrain}, level {args.level}: {summary['waypoints_reached']:.0%}"
                           " of waypoints reached", args.out / f"{stem}.png")
         else:
-            result = push_recovery(policy, config, args.terrain, args.level, args.distance,
+            result = push_recovery(actor, config, args.terrain, args.level, args.distance,
                                    forces, args.trials, args.terrains, args.seed)
             for f in result["success_by_force"]:
                 print(f"{f} N per foot: success {result['success_by_force'][f]:.3f}, "
@@ -433,33 +522,36 @@ def main(argv=None):
                            "fell": list(result["fell_by_force"].values())},
                   f"force on each foot for {PUSH_DURATION} s (N)",
                   f"{args.terrain}, level {args.level}, {args.distance:g} m", args.out / f"{stem}.png")
-    elif args.distances:
-        if not args.ckpt:
-            parser.error("--distances needs --ckpt")
-        config, policy = load_policy(args.ckpt)
-        distances = [float(d) for d in args.distances.split(",")]
-        by_distance = {}
-        for d in distances:
-            by_distance[str(d)] = success_rates(policy, config, args.terrain, [args.level], d,
-                                                args.trials, args.terrains, args.seed)[args.level]
-            print(f"distance {d} m: {by_distance[str(d)]:.3f}", flush=True)
-        stem = args.name or f"success_vs_distance_{args.terrain}_level{args.level}"
-        result = {"success_by_distance": by_distance, "settings": settings}
-        _plot(distances, {policy_label(args.ckpt): list(by_distance.values())},
-              "distance (m)", f"{args.terrain}, level {args.level}", args.out / f"{stem}.png")
     else:
         if not args.ckpt:
             parser.error("--ckpt is required")
-        config, policy = load_policy(args.ckpt)
-        levels = _parse_levels(args.levels)
-        by_level = success_rates(policy, config, args.terrain, levels, args.distance, args.trials,
-                                 args.terrains, args.seed)
-        for level, rate in by_level.items():
-            print(f"level {level}: {rate:.3f}")
-        stem = args.name or f"success_vs_level_{args.terrain}_{args.distance:g}m"
-        result = {"success_by_level": {str(k): v for k, v in by_level.items()}, "settings": settings}
-        _plot(levels, {policy_label(args.ckpt): list(by_level.values())}, "level",
-              f"{args.terrain}, {args.distance:g} m", args.out / f"{stem}.png")
+        actors = _distinct_labels([load_actor(d) for d in args.ckpt])
+        if args.distances:
+            xs, key = [float(d) for d in args.distances.split(",")], "success_by_distance"
+            title, xlabel = f"{args.terrain}, level {args.level}", "distance (m)"
+            stem = args.name or f"success_vs_distance_{args.terrain}_level{args.level}"
+        else:
+            xs, key = _parse_levels(args.levels), "success_by_level"
+            title, xlabel = f"{args.terrain}, {args.distance:g} m", "level"
+            stem = args.name or f"success_vs_level_{args.terrain}_{args.distance:g}m"
+        curves = {}
+        for actor in actors:
+            if args.distances:
+                curve = {str(d): success_rates(actor, actor.config, args.terrain, [args.level], d,
+                                               args.trials, args.terrains, args.seed)[args.level]
+                         for d in xs}
+            else:
+                curve = {str(k): v for k, v in success_rates(
+                    actor, actor.config, args.terrain, xs, args.distance, args.trials,
+                    args.terrains, args.seed).items()}
+            curves[actor.label] = curve
+            print(f"{actor.label}: " + ", ".join(f"{xlabel.split()[0]} {x} {v:.3f}"
+                                                 for x, v in curve.items()), flush=True)
+        # One checkpoint: {key: {x: rate}}; several: {key: {label: {x: rate}}}.
+        result = {key: curves[actors[0].label] if len(actors) == 1 else curves,
+                  "settings": settings}
+        _plot(xs, {label: list(c.values()) for label, c in curves.items()}, xlabel, title,
+              args.out / f"{stem}.png")
     result["settings"]["seconds"] = time.time() - start
     (args.out / f"{stem}.json").write_text(json.dumps(result, indent=2))
     print(args.out / f"{stem}.json")

@@ -223,16 +223,19 @@ class Trainer:
         return self.map_envs(self.env.reset, jax.random.split(rng, self.config.ppo.num_envs))
 
     # --- acting -------------------------------------------------------------------------------
+    def act(self, actor, obs, rng=None, deterministic: bool = True):
+        """Action [..., A] for obs [..., O] of `actor` = (normalizer, policy params): the
+        Gaussian's mean when deterministic, else a sample (needs rng). The actor is an argument,
+        so one compiled function serves every checkpoint of these networks' sizes."""
+        normalizer, policy_params = actor
+        logits = self.networks.policy_network.apply(normalizer, policy_params, obs)
+        dist = self.networks.parametric_action_distribution
+        return dist.mode(logits) if deterministic else dist.sample(logits, rng)
+
     def policy(self, state: TrainingState, deterministic: bool = True):
         """obs [..., O], rng -> action [..., A] (the Gaussian's mean when deterministic)."""
-        dist = self.networks.parametric_action_distribution
-
-        def act(obs, rng):
-            logits = self.networks.policy_network.apply(state.normalizer, state.policy_params, obs)
-            if deterministic:
-                return dist.mode(logits)
-            return dist.sample(logits, rng)
-        return act
+        actor = (state.normalizer, state.policy_params)
+        return lambda obs, rng: self.act(actor, obs, rng, deterministic)
 
     def _rollout(self, state: TrainingState, env_state, rng):
         """(last env state, records [T, B, ...]) of `unroll_length` steps; each device steps its

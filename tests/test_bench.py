@@ -133,3 +133,19 @@ def test_action_noise_gives_the_physics_bench_gaussian_actions_and_zeros_at_none
     assert noisy.shape == (8, 256, env.action_size)
     assert float(noisy.mean()) == pytest.approx(0.0, abs=0.02)
     assert float(noisy.std()) == pytest.approx(0.5, rel=0.05)
+
+
+def test_a_run_cut_short_while_timing_training_keeps_the_physics_figures(tmp_path, monkeypatch):
+    import json
+
+    out = tmp_path / "train.json"
+    row = {"physics_steps_per_s": 2.0, "env_steps_per_s": 1.0, "env_over_physics_time": 2.0}
+    monkeypatch.setattr(bench, "bench_env", lambda *args, **kwargs: dict(row))
+
+    def cut_short(*args, **kwargs):  # a `timeout` ending the run while (c) compiles
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(bench, "bench_train", cut_short)
+    with pytest.raises(KeyboardInterrupt):
+        bench.main(["--envs", "8", "16", "--train", "--out", str(out)] + TINY_SETS)
+    assert json.loads(out.read_text())["results"] == [row]

@@ -414,6 +414,7 @@ def test_evaluate_and_render_a_tiny_generalist(tiny_generalist, tmp_path):
     import os
 
     import evaluate
+    from terrains import tiles
 
     generalist, _ = tiny_generalist
     result = evaluate.main(["--ckpt", str(generalist / "checkpoints"), "--levels", "0,9",
@@ -422,6 +423,26 @@ def test_evaluate_and_render_a_tiny_generalist(tiny_generalist, tmp_path):
     assert set(result["success_by_level"]) == {"0", "9"}
     assert all(0.0 <= v <= 1.0 for v in result["success_by_level"].values())
     assert (tmp_path / "success_vs_level_stones_everywhere_1m.png").stat().st_size > 5000
+    # Several checkpoints of one run's test: one compile, one curve each, labels kept apart.
+    compiled = evaluate.compilations
+    result = evaluate.main(["--ckpt", str(generalist / "checkpoints"), str(generalist / "checkpoints"),
+                            "--levels", "0,9", "--distance", "1.0", "--trials", "4",
+                            "--terrains", "2", "--out", str(tmp_path), "--name", "two"])
+    assert evaluate.compilations == compiled  # the same test as above, already compiled
+    first, second = result["success_by_level"].values()
+    assert list(result["success_by_level"]) == [generalist.name, f"{generalist.name}-2"]
+    assert first == second == {"0": first["0"], "9": first["9"]}
+    # The transfer matrix: every policy on each terrain's own test, one compile per terrain.
+    compiled = evaluate.compilations
+    result = evaluate.main(["--transfer", "--ckpts", f"a={generalist / 'checkpoints'}",
+                            f"b={generalist / 'checkpoints'}", "--trials", "1", "--terrains", "1",
+                            "--out", str(tmp_path)])
+    assert evaluate.compilations - compiled == len(tiles.TERRAIN_TYPES)
+    matrix = result["transfer_matrix"]
+    assert list(matrix) == ["a", "b"] and matrix["a"] == matrix["b"]
+    assert set(matrix["a"]) == set(tiles.TERRAIN_TYPES)
+    assert all(-1 <= v < tiles.NUM_LEVELS for v in matrix["a"].values())
+    assert (tmp_path / "transfer.png").stat().st_size > 5000
     result = evaluate.main(["--ckpt", str(generalist / "checkpoints"), "--waypoints", "--level", "0",
                             "--count", "3", "--radius", "0.5", "--segment-time", "0.4",
                             "--trials", "4", "--terrains", "1", "--out", str(tmp_path)])
