@@ -37,6 +37,7 @@ def apply_variants(config: config_dict.ConfigDict, variants: str) -> config_dict
         env.terrain = config.env.terrain
         env.randomize = config.env.randomize
         config.env_name, config.env = "velocity", env
+        config.rnd.pays_after_arrival = True  # velocity tracking has no target to arrive at
     if "no_curriculum" in names:  # "w/o curriculum": Rudin et al. 2022's rule
         config.env.curriculum.mode = "standard"
     if "no_curiosity" in names:

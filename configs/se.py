@@ -19,11 +19,16 @@ def generalist_settings(config):
         ground (11.8 % vs 5.9 %); results/discount_cpu.md.
       - no entropy bonus: with it the action std rose (0.98 -> 1.01) in the standing phase, without
         it the std falls as the policy sharpens and nothing else changed; results/entropy_cpu.md.
+      - no curiosity once the robot has reached its target in an episode (the paper pays it on
+        every step): from the same checkpoint at 2048 robots for 213 iterations it fell less
+        (1.6 % of 512 level-0 read-out episodes against 3.7 %, 1.2 % against 11.3 % on flat
+        ground) and crossed as often (26.8 % against 28.1 %); results/hold_ab_h200.md.
     The specialists keep the two PPO settings (`common.generalist_ppo`), not the first.
     The termination penalty (-50 once) and the initial std (0.5) are env and PPO defaults, with
     their reasons there (envs/rewards.py, results/ab1_h200.md).
     """
     config.env.rewards.move_in_direction.iterations = 1000
+    config.rnd.pays_after_arrival = False
     return common.generalist_ppo(config)
 
 

@@ -84,10 +84,13 @@ def test_the_generalist_config_holds_its_measured_departures_in_every_variant():
         config = se.get_config(variants)
         assert config.env.rewards.move_in_direction.iterations == 1000
         assert config.ppo.discount == 0.995 and config.ppo.entropy_coef == 0.0
+        assert config.rnd.pays_after_arrival is False
     assert table.move_in_direction.iterations == 150  # the paper's, kept for the specialists
     specialist = s2.get_config()  # finetunes the generalist's critic: same discount
     assert specialist.ppo.discount == 0.995 and specialist.ppo.entropy_coef == 0.0
     assert specialist.env.rewards.move_in_direction.iterations == 150
+    assert specialist.rnd.pays_after_arrival is True
+    assert se.get_config("velocity").rnd.pays_after_arrival is True  # no target to arrive at
 
 
 @pytest.mark.parametrize("module", [s2, bb, sb])
@@ -193,17 +196,24 @@ def test_a_loaded_policy_samples_only_when_asked_and_the_gait_check_diagnostics(
                               training.normalizer, obs, actions)
     np.testing.assert_allclose(trainer.intrinsic_reward(training, obs, actions),
                                config.rnd.reward_weight * np.asarray(error), rtol=1e-6)
-    # A rollout's curiosity: every step by default; with rnd.pays_after_arrival=False none from
-    # the step after which the env's "arrived" is set (robot 1 from step 2, robot 2 never).
+    # A rollout's curiosity: every step with rnd.pays_after_arrival=True (the paper's, the agent's
+    # default); with False (the generalist's, kept in its checkpoint) none from the step after
+    # which the env's "arrived" is set (robot 1 from step 2, robot 2 never).
+    assert config.rnd.pays_after_arrival is False
+
+    def paying(after_arrival: bool):
+        variant = copy.copy(trainer)
+        variant.config = copy.deepcopy(trainer.config)
+        variant.config.rnd.pays_after_arrival = after_arrival
+        return variant
+
     arrived = np.zeros((6, 3), np.float32)
     arrived[2:, 1] = 1.0
     rollout = dict(obs=obs, action=actions, reward=np.zeros((6, 3), np.float32),
                    metrics={"arrived": arrived})
     full = np.asarray(trainer.intrinsic_reward(training, obs, actions))
-    np.testing.assert_allclose(trainer.curiosity(training, rollout), full, rtol=1e-6)
-    strict = copy.copy(trainer)
-    strict.config = copy.deepcopy(trainer.config)
-    strict.config.rnd.pays_after_arrival = False
+    np.testing.assert_allclose(paying(True).curiosity(training, rollout), full, rtol=1e-6)
+    strict = paying(False)
     stopped = np.asarray(strict.curiosity(training, rollout))
     np.testing.assert_allclose(stopped[:, [0, 2]], full[:, [0, 2]], rtol=1e-6)
     np.testing.assert_allclose(stopped[:2, 1], full[:2, 1], rtol=1e-6)
