@@ -23,7 +23,7 @@ def generalist_settings(config):
         every step): from the same checkpoint at 2048 robots for 213 iterations it fell less
         (1.6 % of 512 level-0 read-out episodes against 3.7 %, 1.2 % against 11.3 % on flat
         ground) and crossed as often (26.8 % against 28.1 %); results/hold_ab_h200.md.
-    The specialists keep the two PPO settings (`common.generalist_ppo`), not the first.
+    The specialists keep the two PPO settings (`common.generalist_ppo`), not the first or the last.
     The termination penalty (-50 once) and the initial std (0.5) are env and PPO defaults, with
     their reasons there (envs/rewards.py, results/ab1_h200.md).
     """
