@@ -171,7 +171,9 @@ def _learn_call(env, config, num_envs: int, seed: int = 0):
                 old_loc=jnp.zeros_like(action), old_scale=scale,
                 old_log_prob=jnp.full((steps, num_envs), -float(action_size)),
                 reward=jax.random.normal(keys[2], (steps, num_envs)),
-                done=(jax.random.uniform(keys[3], (steps, num_envs)) < 0.01).astype(jnp.float32))
+                done=(jax.random.uniform(keys[3], (steps, num_envs)) < 0.01).astype(jnp.float32),
+                # No robot arrives: curiosity on every step, its full cost.
+                metrics={"arrived": jnp.zeros((steps, num_envs))})
     learn = jax.jit(lambda state, data, rng: trainer.learn(state, data, data["obs"][-1], rng)[0])
     return learn, (state, data, jax.random.PRNGKey(2)), trainer
 
