@@ -527,26 +527,30 @@ def main(argv=None):
             parser.error("--ckpt is required")
         actors = _distinct_labels([load_actor(d) for d in args.ckpt])
         if args.distances:
-            xs, key = [float(d) for d in args.distances.split(",")], "success_by_distance"
-            title, xlabel = f"{args.terrain}, level {args.level}", "distance (m)"
+            xs = [float(d) for d in args.distances.split(",")]
+            axis, xlabel = "distance", "distance (m)"
+            title = f"{args.terrain}, level {args.level}"
             stem = args.name or f"success_vs_distance_{args.terrain}_level{args.level}"
+
+            def curve_of(actor):
+                return {str(d): success_rates(actor, actor.config, args.terrain, [args.level], d,
+                                              args.trials, args.terrains, args.seed)[args.level]
+                        for d in xs}
         else:
-            xs, key = _parse_levels(args.levels), "success_by_level"
-            title, xlabel = f"{args.terrain}, {args.distance:g} m", "level"
+            xs, axis, xlabel = _parse_levels(args.levels), "level", "level"
+            title = f"{args.terrain}, {args.distance:g} m"
             stem = args.name or f"success_vs_level_{args.terrain}_{args.distance:g}m"
-        curves = {}
-        for actor in actors:
-            if args.distances:
-                curve = {str(d): success_rates(actor, actor.config, args.terrain, [args.level], d,
-                                               args.trials, args.terrains, args.seed)[args.level]
-                         for d in xs}
-            else:
-                curve = {str(k): v for k, v in success_rates(
+
+            def curve_of(actor):
+                return {str(k): v for k, v in success_rates(
                     actor, actor.config, args.terrain, xs, args.distance, args.trials,
                     args.terrains, args.seed).items()}
-            curves[actor.label] = curve
-            print(f"{actor.label}: " + ", ".join(f"{xlabel.split()[0]} {x} {v:.3f}"
-                                                 for x, v in curve.items()), flush=True)
+        key = f"success_by_{axis}"
+        curves = {}
+        for actor in actors:
+            curves[actor.label] = curve = curve_of(actor)
+            print(f"{actor.label}: " + ", ".join(f"{axis} {x} {v:.3f}" for x, v in curve.items()),
+                  flush=True)
         # One checkpoint: {key: {x: rate}}; several: {key: {label: {x: rate}}}.
         result = {key: curves[actors[0].label] if len(actors) == 1 else curves,
                   "settings": settings}

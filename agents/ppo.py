@@ -74,8 +74,9 @@ def default_config() -> config_dict.ConfigDict:
                  # curiosity paid after arrival competes with holding the target: from 3603 an arm
                  # at 1.0 relearnt the hold to 44.5 % of 2 m targets, one at 0 to 66.0 %
                  # (results/homing_cpu.md). Sticky, so that leaving the target does not pay. On
-                 # the stones it did not bring the hold back in 145 CPU iterations from 3603 (5-8 %
-                 # of the episodes arrive), so the default stays the paper's.
+                 # the stones it did not bring the hold back, at 256 robots or 2048, but it cut the
+                 # falls: the generalist sets False (configs/se.py, results/hold_ab_h200.md); the
+                 # default stays the paper's.
                  pays_after_arrival=True),
         augment=dict(enabled=True, mirrors=augment.MIRRORS),
     ))
