@@ -442,6 +442,14 @@ def test_evaluate_and_render_a_tiny_generalist(tiny_generalist, tmp_path):
     first, second = result["success_by_level"].values()
     assert list(result["success_by_level"]) == [generalist.name, f"{generalist.name}-2"]
     assert first == second == {"0": first["0"], "9": first["9"]}
+    # Success vs distance on one level (the paper's Fig. 8): one key per distance, its own plot.
+    result = evaluate.main(["--ckpt", str(generalist / "checkpoints"), "--level", "0",
+                            "--distances", "0.5,1", "--trials", "4", "--terrains", "1",
+                            "--out", str(tmp_path)])
+    assert list(result["success_by_distance"]) == ["0.5", "1.0"]
+    assert all(0.0 <= v <= 1.0 for v in result["success_by_distance"].values())
+    assert result["settings"]["distances"] == "0.5,1"
+    assert (tmp_path / "success_vs_distance_stones_everywhere_level0.png").stat().st_size > 5000
     # The transfer matrix: every policy on each terrain's own test, one compile per terrain.
     compiled = evaluate.compilations
     result = evaluate.main(["--transfer", "--ckpts", f"a={generalist / 'checkpoints'}",
