@@ -574,3 +574,18 @@ def test_the_table_weights_episode_metrics_by_the_episodes_that_ended():
     assert second["iterations"] == "3-3" and second["success"] == "nan"  # no episode ended
     assert second["above level 0"] == "0.250"
     assert first["level-0 success"] == "-" and second["level-0 success"] == "0.500"
+
+
+def test_the_curiosity_noise_split_tells_the_states_spread_from_the_draws():
+    import numpy as np
+
+    curiosity_noise = load_script("curiosity_noise")
+    rng = np.random.default_rng(0)
+    per_state = rng.normal(0.1, 0.05, size=(30, 20))  # [T, B]
+    draws = rng.choice([-0.01, 0.01], size=(400, 30, 20))  # std 0.01 around each state's mean
+    mask = np.ones((30, 20), bool)
+    mask[-5:] = False  # states after a fall do not count
+    split = curiosity_noise.noise_split(per_state[None] + draws, mask)
+    assert abs(split["mean"] - per_state[mask].mean()) < 1e-3
+    assert abs(split["std_over_states_of_mean"] - per_state[mask].std()) < 1e-3
+    assert abs(split["std_over_draws_mean"] - 0.01) < 1e-3
