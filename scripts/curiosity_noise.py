@@ -2,6 +2,7 @@
 
     python scripts/curiosity_noise.py --ckpt DIR [--terrain flat|stones_everywhere] [--level 0]
                                       [--robots 64] [--distance 2] [--draws 8] [--seed 3]
+                                      [--out FILE]
 
 One episode per robot as `gait_check.py` runs them (the policy's mean action, the env's noise
 and physics randomization on). At every control step the RND error the checkpoint's own networks
@@ -35,6 +36,27 @@ import evaluate  # noqa: E402
 from terrains import tiles  # noqa: E402
 
 
+def episode_rows(env, act, robots: int, seed: int, record) -> dict:
+    """One episode per robot on tile band 0, `act(obs [B, O], key) -> action [B, A]`: the dict
+    `record(state, action, key)` of each control step before it is taken, stacked [T, B, ...],
+    with "alive" [T, B] (the robot has not fallen before the step), on the host."""
+    @jax.jit
+    def episode(keys):
+        state = jax.vmap(env.reset_on_band, in_axes=(0, None))(keys, jnp.int32(0))
+
+        def one_step(carry, key):
+            state, alive = carry
+            action = act(state.obs, key)
+            row = dict(record(state, action, key), alive=alive)
+            state = jax.vmap(env.step)(state, action)
+            return (state, alive & (state.done == 0)), row
+
+        keys = jax.random.split(jax.random.fold_in(keys[0], 1), env.max_episode_steps - 1)
+        return jax.lax.scan(one_step, (state, jnp.ones(robots, bool)), keys)[1]
+
+    return jax.device_get(episode(jax.random.split(jax.random.PRNGKey(seed), robots)))
+
+
 def noise_split(per_draw: np.ndarray, mask: np.ndarray) -> dict:
     """per_draw [D, T, B] rewards of D noise draws of each state, mask [T, B] the states counted:
     the mean, the spread over states of the per-state mean and the mean per-state spread over draws."""
@@ -55,6 +77,7 @@ def main(argv=None):
     parser.add_argument("--distance", type=float, default=2.0)
     parser.add_argument("--draws", type=int, default=8)
     parser.add_argument("--seed", type=int, default=3)
+    parser.add_argument("--out", help="JSON file for the report")
     args = parser.parse_args(argv)
     config, trainer, training = evaluate.load_training(args.ckpt)
     act = trainer.policy(training, deterministic=True)
@@ -66,28 +89,15 @@ def main(argv=None):
     clean = envs.make(config.env_name, clean_config)
     reward = jax.vmap(lambda o, a: trainer.intrinsic_reward(training, o, a))
 
-    @jax.jit
-    def episode(keys):
-        state = jax.vmap(env.reset_on_band, in_axes=(0, None))(keys, jnp.int32(0))
+    def record(state, action, key):
+        draw_keys = jax.random.split(key, (args.draws, args.robots))
+        redrawn = jax.vmap(lambda k: jax.vmap(env._observe)(
+            state.pipeline_state, state.info, k))(draw_keys)  # [D, B, O]
+        clean_obs = jax.vmap(clean._observe)(state.pipeline_state, state.info, draw_keys[0])
+        return {"noisy": reward(state.obs, action), "clean": reward(clean_obs, action),
+                "redrawn": jax.vmap(lambda o: reward(o, action))(redrawn)}
 
-        def one_step(carry, key):
-            state, alive = carry
-            action = act(state.obs, key)
-            draw_keys = jax.random.split(key, (args.draws, keys.shape[0]))
-            redrawn = jax.vmap(lambda k: jax.vmap(env._observe)(
-                state.pipeline_state, state.info, k))(draw_keys)  # [D, B, O]
-            clean_obs = jax.vmap(clean._observe)(state.pipeline_state, state.info, draw_keys[0])
-            row = {"noisy": reward(state.obs, action), "clean": reward(clean_obs, action),
-                   "redrawn": jax.vmap(lambda o: reward(o, action))(redrawn),
-                   "alive": alive}
-            state = jax.vmap(env.step)(state, action)
-            return (state, alive & (state.done == 0)), row
-
-        action_keys = jax.random.split(jax.random.fold_in(keys[0], 1), env.max_episode_steps - 1)
-        _, rows = jax.lax.scan(one_step, (state, jnp.ones(keys.shape[0], bool)), action_keys)
-        return rows
-
-    rows = jax.device_get(episode(jax.random.split(jax.random.PRNGKey(args.seed), args.robots)))
+    rows = episode_rows(env, act, args.robots, args.seed, record)
     alive = np.asarray(rows["alive"])
     noisy, clean_reward = np.asarray(rows["noisy"]), np.asarray(rows["clean"])
     redrawn = np.moveaxis(np.asarray(rows["redrawn"]), 1, 0)  # [D, T, B]
@@ -98,7 +108,10 @@ def main(argv=None):
               "clean_mean": float(clean_reward[alive].mean()),
               "clean_std": float(clean_reward[alive].std()),
               "redrawn": noise_split(redrawn, alive)}
-    print(json.dumps(report, indent=1))
+    text = json.dumps(report, indent=1)
+    if args.out:
+        pathlib.Path(args.out).write_text(text + "\n")
+    print(text)
     return report
 
 

@@ -34,27 +34,15 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 
 import envs  # noqa: E402
 import evaluate  # noqa: E402
+from scripts.curiosity_noise import episode_rows  # noqa: E402
 
 
 def rollout_pairs(env, act, robots: int, seed: int):
     """(obs [N, O], action [N, A]) of the live steps of `robots` sampled episodes on band 0."""
-    @jax.jit
-    def episode(keys):
-        state = jax.vmap(env.reset_on_band, in_axes=(0, None))(keys, jnp.int32(0))
-
-        def one_step(carry, key):
-            state, alive = carry
-            action = act(state.obs, key)
-            row = (state.obs, action, alive)
-            state = jax.vmap(env.step)(state, action)
-            return (state, alive & (state.done == 0)), row
-
-        keys = jax.random.split(jax.random.fold_in(keys[0], 1), env.max_episode_steps - 1)
-        _, rows = jax.lax.scan(one_step, (state, jnp.ones(robots, bool)), keys)
-        return rows
-
-    obs, action, alive = jax.device_get(episode(jax.random.split(jax.random.PRNGKey(seed), robots)))
-    return jnp.asarray(obs[alive]), jnp.asarray(action[alive])
+    rows = episode_rows(env, act, robots, seed, lambda state, action, key: {
+        "obs": state.obs, "action": action})
+    alive = rows["alive"]
+    return jnp.asarray(rows["obs"][alive]), jnp.asarray(rows["action"][alive])
 
 
 def main(argv=None):
