@@ -27,7 +27,6 @@ import sys
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 import optax
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
@@ -67,10 +66,7 @@ def main(argv=None):
     target = training.rnd_target_params
     p = config.ppo
 
-    def error(params, data):
-        return rnd_net.loss(params, target, normalizer, *data)
-
-    error = jax.jit(error)
+    error = jax.jit(lambda params, data: rnd_net.loss(params, target, normalizer, *data))
 
     def train(lr: float):
         optimizer = optax.adam(lr)
