@@ -73,11 +73,10 @@ def main(argv=None):
         n = train_set[0].shape[0] // p.num_minibatches * p.num_minibatches
 
         @jax.jit
-        def one_iteration(params, opt_state, key):
+        def one_iteration(params, opt_state, key, data):
             def epoch(carry, key):
-                order = jax.random.permutation(key, train_set[0].shape[0])[:n]
-                batches = [x[order].reshape((p.num_minibatches, -1) + x.shape[1:])
-                           for x in train_set]
+                order = jax.random.permutation(key, data[0].shape[0])[:n]
+                batches = [x[order].reshape((p.num_minibatches, -1) + x.shape[1:]) for x in data]
 
                 def step(carry, batch):
                     params, opt_state = carry
@@ -95,7 +94,7 @@ def main(argv=None):
         opt_state = optimizer.init(params)
         curve = []
         for i, key in enumerate(jax.random.split(jax.random.PRNGKey(0), args.iterations)):
-            params, opt_state = one_iteration(params, opt_state, key)
+            params, opt_state = one_iteration(params, opt_state, key, train_set)
             curve.append({"iteration": i + 1, "train": float(error(params, train_set)),
                           "held_out": float(error(params, held_out))})
             print(f"lr {lr:g} it {i + 1}: train {curve[-1]['train']:.4f} "
