@@ -589,3 +589,15 @@ def test_the_curiosity_noise_split_tells_the_states_spread_from_the_draws():
     assert abs(split["mean"] - per_state[mask].mean()) < 1e-3
     assert abs(split["std_over_states_of_mean"] - per_state[mask].std()) < 1e-3
     assert abs(split["std_over_draws_mean"] - 0.01) < 1e-3
+
+
+def test_rnd_predictor_lr_reads_hidden_sizes_and_keeps_its_held_out_seed_apart():
+    import argparse
+
+    rnd_predictor_lr = load_script("rnd_predictor_lr")
+    assert rnd_predictor_lr.hidden_sizes("512x256") == (512, 256)
+    for bad in ("512,512", "x", "0x128"):
+        with pytest.raises(argparse.ArgumentTypeError, match="hidden sizes like 512x512"):
+            rnd_predictor_lr.hidden_sizes(bad)
+    seeds = rnd_predictor_lr.training_seeds(4)
+    assert seeds[0] == 3 and len(set(seeds)) == 4 and 4 not in seeds  # 4 is the held-out set's
