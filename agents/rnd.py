@@ -43,12 +43,13 @@ class RND:
         dummy = jnp.zeros((1, self.input_size))
         return self.predictor.init(predictor_key, dummy), self.target.init(target_key, dummy)
 
-    def _inputs(self, normalizer, obs, action):
+    def inputs(self, normalizer, obs, action) -> jax.Array:
+        """[..., O + A] what both networks read: the normalized observation and the action."""
         return jnp.concatenate([running_statistics.normalize(obs, normalizer), action], axis=-1)
 
     def error(self, predictor_params, target_params, normalizer, obs, action) -> jax.Array:
         """[...] mean absolute prediction error per state-action pair."""
-        x = self._inputs(normalizer, obs, action)
+        x = self.inputs(normalizer, obs, action)
         target = jax.lax.stop_gradient(self.target.apply(target_params, x))
         return jnp.mean(jnp.abs(self.predictor.apply(predictor_params, x) - target), axis=-1)
 

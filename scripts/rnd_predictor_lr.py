@@ -140,12 +140,21 @@ def main(argv=None):
 
     checkpoint_error = jax.jit(lambda data: rnd_net.loss(training.rnd_predictor_params, target,
                                                          normalizer, *data))
+
+    @jax.jit
+    def constant_error(data):
+        """The error of the best constant predictor (each output's median on `data`): the scale
+        against which a predictor's error says how much of the target it has learned."""
+        outputs = rnd_net.target.apply(target, rnd_net.inputs(normalizer, *data))
+        return jnp.mean(jnp.abs(outputs - jnp.median(outputs, axis=0)))
     report = {"ckpt": args.ckpt, "level": args.level, "robots": args.robots,
               "distance": args.distance, "rollouts": args.rollouts,
               "train_pairs": [int(data[0].shape[0]) for data in train_sets],
               "held_out_pairs": int(held_out[0].shape[0]),
               "checkpoint_error": {"train": float(checkpoint_error(train_sets[0])),
-                                   "held_out": float(checkpoint_error(held_out))}}
+                                   "held_out": float(checkpoint_error(held_out))},
+              "constant_error": {"train": float(constant_error(train_sets[0])),
+                                 "held_out": float(constant_error(held_out))}}
     print(json.dumps(report), flush=True)
     lrs = [float(v) for v in args.lrs.split(",")]
     if args.fresh is None:
