@@ -6,7 +6,9 @@
 `--init` takes a run's checkpoint directory (its latest step is used). The generalist's actor,
 critic, observation normalizer, RND networks, Adam moments and adaptive learning rate are restored;
 the iteration counter starts at 0 (see agents/runner.py). Observation and action sizes and network
-sizes must match the config: otherwise the run stops before training and says what differs. The run
+sizes must match the config: otherwise the run stops before training and says what differs. The one
+exception is the RND predictor: with other `--config.rnd.predictor_hidden_sizes` the run starts a
+fresh predictor (and says so) and keeps the rest. The run
 then trains, logs, checkpoints and resumes exactly like run_generalist.py, on every visible GPU
 unless `--config.parallel.num_devices=N` says otherwise.
 """

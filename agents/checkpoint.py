@@ -65,13 +65,29 @@ def check_format(meta: dict, source: str) -> None:
                          "restore it with the commit that wrote it")
 
 
-def check_compatible(meta: dict, expected: dict, source: str) -> None:
+RND_SHAPE_KEYS = ("predictor_hidden_sizes", "target_hidden_sizes", "output_size")
+
+
+def rnd_differences(meta: dict, expected: dict) -> dict:
+    """{key: (checkpoint's, config's)} for the RND network sizes that differ (read from the
+    configs the metas hold)."""
+    saved, wanted = meta["config"]["rnd"], expected["config"]["rnd"]
+    return {key: (saved[key], wanted[key]) for key in RND_SHAPE_KEYS
+            if list(np.atleast_1d(saved[key])) != list(np.atleast_1d(wanted[key]))}
+
+
+def check_compatible(meta: dict, expected: dict, source: str,
+                     fresh_predictor: bool = False) -> None:
     """Raises ValueError naming every shape-relevant difference between a checkpoint and a config
-    (after `check_format`)."""
+    (after `check_format`). With `fresh_predictor` the RND predictor's hidden sizes may differ
+    (the caller starts a new predictor)."""
     check_format(meta, source)
     problems = [f"{key}: checkpoint has {meta.get(key)}, config needs {expected[key]}"
                 for key in SHAPE_KEYS if list(np.atleast_1d(meta.get(key))) !=
                 list(np.atleast_1d(expected[key]))]
+    problems += [f"rnd.{key}: checkpoint has {saved}, config needs {wanted}"
+                 for key, (saved, wanted) in rnd_differences(meta, expected).items()
+                 if not (fresh_predictor and key == "predictor_hidden_sizes")]
     if problems:
         raise ValueError(f"checkpoint {source} does not fit this config:\n  " + "\n  ".join(problems))
 

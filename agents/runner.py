@@ -86,17 +86,55 @@ def initial_state_from(init: str, trainer: Trainer, state, meta_expected: dict):
     5.5 per update and left it so asymmetric that 99.9 % of the mirrored samples were clipped
     30 iterations later (results/sb_finetune_vs_scratch_cpu.md). A fixed schedule keeps the
     config's rate. Reset: the iteration counter (the specialist's own, from 0).
+
+    A config whose `rnd.predictor_hidden_sizes` differ from the checkpoint's keeps `state`'s fresh
+    predictor, with zero Adam moments for it, and everything else as above: the A/B of a wider
+    predictor from a trained policy (results/rnd_predictor_capacity_cpu.md). Adam's step count is
+    shared, so the new predictor's first steps are ~3x the learning rate until its second moment
+    builds up; they move only the predictor.
     """
     step, meta = checkpoint.read_meta(init)
-    checkpoint.check_compatible(meta, meta_expected, init)
-    _, restored, _ = checkpoint.restore(init, checkpoint_template(state, meta), step)
+    checkpoint.check_compatible(meta, meta_expected, init, fresh_predictor=True)
+    saved_predictor = checkpoint.rnd_differences(meta, meta_expected).get("predictor_hidden_sizes")
+    template = state if saved_predictor is None else with_predictor(
+        state, trainer.rnd.predictor, saved_predictor[0], trainer.rnd.input_size)
+    _, restored, _ = checkpoint.restore(init, checkpoint_template(template, meta), step)
     s = restored["training"]
     kept = dict(policy_params=s.policy_params, value_params=s.value_params,
                 normalizer=s.normalizer, rnd_predictor_params=s.rnd_predictor_params,
                 rnd_target_params=s.rnd_target_params, optimizer_state=s.optimizer_state)
+    if saved_predictor is not None:
+        kept["rnd_predictor_params"] = state.rnd_predictor_params
+        kept["optimizer_state"] = _with_predictor_moments(
+            s.optimizer_state, *_predictor_moments(state.optimizer_state))
     if trainer.config.ppo.schedule == "adaptive":
         kept["learning_rate"] = s.learning_rate
     return state.replace(**kept), step
+
+
+def _predictor_moments(optimizer_state):
+    """Adam's (mu, nu) of the RND predictor, the third of the parameter tuple (policy, value,
+    predictor) that `Trainer` optimizes."""
+    adam = optimizer_state[1].inner_state[0]
+    return adam.mu[2], adam.nu[2]
+
+
+def _with_predictor_moments(optimizer_state, mu, nu):
+    """The optimizer state with the RND predictor's Adam moments replaced by (mu, nu)."""
+    clip_state, adam_state = optimizer_state
+    adam, *rest = adam_state.inner_state
+    adam = adam._replace(mu=(*adam.mu[:2], mu), nu=(*adam.nu[:2], nu))
+    return clip_state, adam_state._replace(inner_state=(adam, *rest))
+
+
+def with_predictor(state, predictor, hidden_sizes, input_size: int):
+    """`state` with an RND predictor of other `hidden_sizes` (zero parameters and moments): a
+    restore template for a checkpoint whose predictor has those sizes."""
+    params = predictor.clone(hidden_sizes=tuple(hidden_sizes)).init(
+        jax.random.PRNGKey(0), jnp.zeros((1, input_size)))
+    zeros = jax.tree_util.tree_map(jnp.zeros_like, params)
+    return state.replace(rnd_predictor_params=zeros, optimizer_state=_with_predictor_moments(
+        state.optimizer_state, zeros, zeros))
 
 
 def env_steps_of(meta: dict, ckpt_dir: str) -> int:
@@ -169,8 +207,12 @@ def run(config: config_dict.ConfigDict, workdir: str | pathlib.Path, init: str |
         if init is not None:
             state, init_step = initial_state_from(init, trainer, state, meta)
             state = trainer.place(state)
+            fresh = checkpoint.rnd_differences(checkpoint.read_meta(init, init_step)[1], meta)
+            fresh = fresh.get("predictor_hidden_sizes")
             log(f"initialised actor, critic, normalizer, RND and optimizer from {init} "
-                f"(iteration {init_step}, learning rate {float(state.learning_rate):.1e})")
+                f"(iteration {init_step}, learning rate {float(state.learning_rate):.1e})"
+                + (f"; a fresh RND predictor {tuple(fresh[1])} (the checkpoint's is "
+                   f"{tuple(fresh[0])})" if fresh else ""))
         baseline = None
         if config.env.curriculum.mode == "relaxed":
             start = time.time()

@@ -121,9 +121,11 @@ def test_specialist_finetunes_from_the_tiny_generalist(tiny_generalist, tmp_path
     lines = []
     config = s2.get_config("tiny")
     config.run.num_iterations = 1
+    config.rnd.predictor_hidden_sizes = (24, 8)  # the generalist's is (16,): a fresh predictor
     runner.run(config, tmp_path, init=str(generalist / "checkpoints"), log=lines.append)
     assert lines[0].startswith(f"initialised actor, critic, normalizer, RND and optimizer from "
                                f"{generalist}")
+    assert lines[0].endswith("; a fresh RND predictor (24, 8) (the checkpoint's is (16,))")
     assert any(line.startswith("it 1/1") for line in lines)
 
 
@@ -149,6 +151,37 @@ def test_a_specialist_keeps_the_generalists_optimizer_and_adaptive_learning_rate
     config.ppo.schedule = "fixed"  # a fixed rate is the config's, whatever the generalist's was
     fixed, _ = runner.initial_state_from(ckpt, runner.Trainer(env, config), fresh, meta)
     assert float(fixed.learning_rate) == pytest.approx(config.ppo.learning_rate)
+
+
+def test_a_finetune_may_start_a_predictor_of_another_size_and_keeps_the_rest(tiny_generalist):
+    generalist, _ = tiny_generalist
+    ckpt = str(generalist / "checkpoints")
+    config = se.get_config("tiny")
+    config.rnd.predictor_hidden_sizes = (24, 8)  # the checkpoint's is (16,)
+    env = envs.make(config.env_name, config.env)
+    trainer = runner.Trainer(env, config)
+    meta = checkpoint.meta_of(config, env.observation_size, env.action_size)
+    fresh = trainer.init(jax.random.PRNGKey(1))
+    state, step = runner.initial_state_from(ckpt, trainer, fresh, meta)
+    template = runner.with_predictor(fresh, trainer.rnd.predictor, (16,), trainer.rnd.input_size)
+    _, saved, _ = checkpoint.restore(ckpt, runner.checkpoint_template(
+        template, checkpoint.read_meta(ckpt)[1]), step)
+    saved = saved["training"]
+    equal = lambda a, b: all(jax.tree.leaves(jax.tree.map(lambda x, y: bool((x == y).all()), a, b)))
+    assert equal(state.rnd_predictor_params, fresh.rnd_predictor_params)
+    assert state.rnd_predictor_params["params"]["Dense_1"]["kernel"].shape == (24, 8)
+    for kept in ("policy_params", "value_params", "rnd_target_params", "normalizer"):
+        assert equal(getattr(state, kept), getattr(saved, kept)), kept
+    adam, saved_adam = state.optimizer_state[1].inner_state[0], saved.optimizer_state[1].inner_state[0]
+    assert equal(adam.mu[:2], saved_adam.mu[:2]) and equal(adam.nu[:2], saved_adam.nu[:2])
+    assert not equal(adam.mu[:2], fresh.optimizer_state[1].inner_state[0].mu[:2])
+    assert all(not leaf.any() for leaf in jax.tree.leaves((adam.mu[2], adam.nu[2])))
+    assert int(adam.count) == int(saved_adam.count)
+    config.rnd.target_hidden_sizes = (32,)  # the target must stay the checkpoint's
+    with pytest.raises(ValueError, match=r"rnd.target_hidden_sizes: checkpoint has \[16\], "
+                                         r"config needs \[32\]"):
+        runner.initial_state_from(ckpt, trainer, fresh, checkpoint.meta_of(
+            config, env.observation_size, env.action_size))
 
 
 def test_a_checkpoint_of_another_shape_is_refused(tiny_generalist, tmp_path):
