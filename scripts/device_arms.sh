@@ -9,6 +9,9 @@
 # metrics and newest checkpoint, and `$OUT/NAME.log`), then prints each arm's mean over its last 20
 # iterations. Arms live in /tmp/runs/NAME (AB_WORK), outside the repository that every call copies
 # anew. RESUME (optional): a checkpoints folder each arm starts from, e.g. checkpoints/generalist.
+# INIT (optional, instead of RESUME): a checkpoints folder each arm is initialised from by
+# run_specialist.py --init (its iteration counter starts at 0; a predictor of other
+# rnd.predictor_hidden_sizes starts fresh); a later `start` on the same arm resumes its workdir.
 # CONFIG (optional): configs/se.py by default (configs/se.py:tiny for a CPU check).
 set -uo pipefail
 mode=$1 budget=$2
@@ -33,8 +36,10 @@ case $mode in
         mkdir -p "$work/$name" && cp -r "$RESUME" "$work/$name/checkpoints"
       fi
       echo "== $name from $(date -u +%FT%TZ): $overrides" > "$work/$name.log"
+      script=(run_generalist.py)
+      [[ -n ${INIT:-} ]] && script=(run_specialist.py --init "$INIT")
       # shellcheck disable=SC2086  # the overrides are separate words
-      setsid nohup python3 run_generalist.py --config "${CONFIG:-configs/se.py}" \
+      setsid nohup python3 "${script[@]}" --config "${CONFIG:-configs/se.py}" \
         --config.run.time_limit_minutes="$budget" --config.run.save_every=25 $overrides \
         --workdir "$work/$name" >> "$work/$name.log" 2>&1 < /dev/null &
     done
