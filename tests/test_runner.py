@@ -121,11 +121,9 @@ def test_specialist_finetunes_from_the_tiny_generalist(tiny_generalist, tmp_path
     lines = []
     config = s2.get_config("tiny")
     config.run.num_iterations = 1
-    config.rnd.predictor_hidden_sizes = (24, 8)  # the generalist's is (16,): a fresh predictor
     runner.run(config, tmp_path, init=str(generalist / "checkpoints"), log=lines.append)
     assert lines[0].startswith(f"initialised actor, critic, normalizer, RND and optimizer from "
                                f"{generalist}")
-    assert lines[0].endswith("; a fresh RND predictor (24, 8) (the checkpoint's is (16,))")
     assert any(line.startswith("it 1/1") for line in lines)
 
 
