@@ -75,7 +75,9 @@ def _scalars(metrics: dict) -> dict:
 
 
 def initial_state_from(init: str, trainer: Trainer, state, meta_expected: dict):
-    """The generalist's networks and optimizer in `state`, whose counters start at 0.
+    """(state, the checkpoint's step, fresh): the generalist's networks and optimizer in `state`,
+    whose counters start at 0; `fresh` is (checkpoint's, config's) predictor hidden sizes where a
+    fresh RND predictor was started (below), else None.
 
     Kept: policy, value, normalizer (the specialist starts from the generalist's behaviour and
     values, seen through the same normalization), both RND networks (the predictor already knows
@@ -109,7 +111,7 @@ def initial_state_from(init: str, trainer: Trainer, state, meta_expected: dict):
             s.optimizer_state, *_predictor_moments(state.optimizer_state))
     if trainer.config.ppo.schedule == "adaptive":
         kept["learning_rate"] = s.learning_rate
-    return state.replace(**kept), step
+    return state.replace(**kept), step, saved_predictor
 
 
 def _predictor_moments(optimizer_state):
@@ -205,10 +207,8 @@ def run(config: config_dict.ConfigDict, workdir: str | pathlib.Path, init: str |
             f"({env_steps / 1e6:.2f}M env-steps)")
     else:
         if init is not None:
-            state, init_step = initial_state_from(init, trainer, state, meta)
+            state, init_step, fresh = initial_state_from(init, trainer, state, meta)
             state = trainer.place(state)
-            fresh = checkpoint.rnd_differences(checkpoint.read_meta(init, init_step)[1], meta)
-            fresh = fresh.get("predictor_hidden_sizes")
             log(f"initialised actor, critic, normalizer, RND and optimizer from {init} "
                 f"(iteration {init_step}, learning rate {float(state.learning_rate):.1e})"
                 + (f"; a fresh RND predictor {tuple(fresh[1])} (the checkpoint's is "

@@ -147,6 +147,7 @@ def main(argv=None):
         against which a predictor's error says how much of the target it has learned."""
         outputs = rnd_net.target.apply(target, rnd_net.inputs(normalizer, *data))
         return jnp.mean(jnp.abs(outputs - jnp.median(outputs, axis=0)))
+
     report = {"ckpt": args.ckpt, "level": args.level, "robots": args.robots,
               "distance": args.distance, "rollouts": args.rollouts,
               "train_pairs": [int(data[0].shape[0]) for data in train_sets],
