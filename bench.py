@@ -4,7 +4,7 @@
     python bench.py --scaling 1 2 4 --envs 4096 --out results/scaling.json   # several GPUs
     python bench.py --train --envs 8192 --set env.sim.ls_iterations=4 --out results/v.json  # a variant
     python bench.py --envs 4096 --variants env.sim.iterations=3 env.sim.iterations=2,env.sim.ls_iterations=4
-    python bench.py --envs 4096 --learn --variants ppo.matmul_precision=tensorfloat32
+    python bench.py --envs 4096 --learn --variants ppo.compute_dtype=bfloat16
     python bench.py --envs 4096 --learn --profile --out results/profile_learn.json   # or --train
 
 (a) `physics`: `decimation` x `mjx.step` per env step, under the PD law holding the default pose,

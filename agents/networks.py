@@ -3,12 +3,18 @@
 from __future__ import annotations
 
 import jax
+import jax.numpy as jnp
+from brax.training import networks as brax_networks
 from brax.training.acme import running_statistics
 from brax.training.agents.ppo import networks as ppo_networks
 from flax import linen
 from ml_collections import config_dict
 
 ACTIVATIONS = {"elu": linen.elu, "relu": linen.relu, "swish": linen.swish, "tanh": linen.tanh}
+COMPUTE_DTYPES = {"float32": jnp.float32, "bfloat16": jnp.bfloat16}
+# The layers that stay in float32 under a bfloat16 `compute_dtype`: the actor's mean layer and
+# action std, and the critic's output layer (named by Brax's PPO network layout).
+POLICY_OUTPUT_LAYERS = ("Dense_0", "std_param")
 
 
 def make_ppo_networks(observation_size: int, action_size: int,
@@ -17,17 +23,56 @@ def make_ppo_networks(observation_size: int, action_size: int,
 
     The actor outputs the mean of a Gaussian (no tanh squashing, as rsl_rl) and a state-independent
     standard deviation per action (`noise_std_type="scalar"`, initialised at `init_noise_std`).
+
+    `config.compute_dtype` "bfloat16" runs the hidden layers in bfloat16 (the normalized
+    observations and those layers' params cast on the way in, so their gradients reach the
+    float32 params); the output layers stay in float32, so the action mean, its std and the
+    value come out in float32. Params, optimizer and checkpoints are float32 either way.
     """
     if config.activation not in ACTIVATIONS:
         raise ValueError(f"unknown activation {config.activation!r}; expected one of "
                          f"{sorted(ACTIVATIONS)}")
-    return ppo_networks.make_ppo_networks(
+    if config.compute_dtype not in COMPUTE_DTYPES:
+        raise ValueError(f"ppo.compute_dtype must be one of {sorted(COMPUTE_DTYPES)}, got "
+                         f"{config.compute_dtype!r}")
+    dtype = COMPUTE_DTYPES[config.compute_dtype]
+    normalize = running_statistics.normalize
+    if dtype != jnp.float32:
+        def normalize(obs, statistics):
+            return running_statistics.normalize(obs, statistics).astype(dtype)
+    nets = ppo_networks.make_ppo_networks(
         observation_size, action_size,
-        preprocess_observations_fn=running_statistics.normalize,
+        preprocess_observations_fn=normalize,
         policy_hidden_layer_sizes=tuple(config.policy_hidden_sizes),
         value_hidden_layer_sizes=tuple(config.value_hidden_sizes),
         activation=ACTIVATIONS[config.activation], distribution_type="normal",
         noise_std_type="scalar", init_noise_std=config.init_noise_std)
+    if dtype == jnp.float32:
+        return nets
+    value_output = f"hidden_{len(config.value_hidden_sizes)}"
+    return nets.replace(
+        policy_network=_hidden_layers_in(nets.policy_network, dtype, POLICY_OUTPUT_LAYERS),
+        value_network=_hidden_layers_in(nets.value_network, dtype, (value_output,)))
+
+
+def _hidden_layers_in(network: brax_networks.FeedForwardNetwork, dtype,
+                      float32_layers: tuple[str, ...]) -> brax_networks.FeedForwardNetwork:
+    """`network` applied with its params cast to `dtype` except the top-level `float32_layers`;
+    flax's Dense computes in its input's and params' common type, so the float32 output layers
+    lift the result back to float32."""
+
+    def apply(normalizer_params, params, obs):
+        layers = params["params"]
+        missing = set(float32_layers) - set(layers)
+        if missing:
+            raise ValueError(f"expected the output layers {sorted(missing)} among "
+                             f"{sorted(layers)}; Brax's PPO network layout has changed")
+        cast = {name: layer if name in float32_layers
+                else jax.tree_util.tree_map(lambda x: x.astype(dtype), layer)
+                for name, layer in layers.items()}
+        return network.apply(normalizer_params, {**params, "params": cast}, obs)
+
+    return brax_networks.FeedForwardNetwork(init=network.init, apply=apply)
 
 
 def scale_mean_layer(policy_params, scale: float):

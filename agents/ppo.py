@@ -64,9 +64,15 @@ def default_config() -> config_dict.ConfigDict:
                  # iteration, 95 % were clipped and the unbounded terms swamped the gradient
                  # (episodes 0.47 s vs 1.02 s without augmentation after 12 CPU iterations).
                  policy_output_scale=0.01,
-                 # Precision of the learning step's matmuls (networks, RND); the physics keeps
-                 # its own. "bfloat16" trades accuracy of the gradient for speed on GPUs.
-                 matmul_precision="default"),
+                 # Precision of the learning step's float32 matmuls (networks, RND); the physics
+                 # keeps its own. On GPUs JAX's "default" and "bfloat16" are both TF32: an H100
+                 # ran the learning step in 0.237 s with either (results/
+                 # bench_learn_precision_h100.json). bfloat16 arithmetic is `compute_dtype`.
+                 matmul_precision="default",
+                 # "bfloat16": the actor's and critic's hidden layers, in the rollout and the
+                 # learning step, run in bfloat16; output layers, params and optimizer stay
+                 # float32 (agents/networks.py).
+                 compute_dtype="float32"),
         rnd=dict(enabled=True, predictor_hidden_sizes=(128, 128), target_hidden_sizes=(256, 256),
                  output_size=16, reward_weight=1.0, loss_weight=1.0,
                  # False: no curiosity for the rest of an episode once the env's "arrived"

@@ -9,8 +9,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 from brax.training import distribution
+from brax.training.acme import running_statistics
 
-from agents import augment, checkpoint, losses, ppo, rnd
+from agents import augment, checkpoint, losses, networks, ppo, rnd
 from configs import common
 from tests.toy_env import PointNavigation
 
@@ -226,6 +227,47 @@ def test_bad_trainer_settings_name_the_key():
         ppo.Trainer(env, _toy_config(matmul_precision="fp8"))
     with pytest.raises(ValueError, match="ppo.schedule must be"):
         ppo.Trainer(env, _toy_config(schedule="cosine"))
+    with pytest.raises(ValueError, match="ppo.compute_dtype must be one of"):
+        ppo.Trainer(env, _toy_config(compute_dtype="float16"))
+
+
+def test_bfloat16_hidden_layers_give_float32_outputs_and_gradients_near_float32s():
+    """The same params through the float32 and the bfloat16 networks: float32 outputs that agree
+    to bfloat16's precision, and float32 gradients for every param that point the same way."""
+    config = ppo.default_config().ppo
+    obs_size, action_size = 30, 12
+    exact = networks.make_ppo_networks(obs_size, action_size, config)
+    config.compute_dtype = "bfloat16"
+    fast = networks.make_ppo_networks(obs_size, action_size, config)
+    policy = networks.scale_mean_layer(exact.policy_network.init(jax.random.PRNGKey(0)), 0.5)
+    value = exact.value_network.init(jax.random.PRNGKey(1))
+    normalizer = running_statistics.init_state(jax.ShapeDtypeStruct((obs_size,), jnp.float32))
+    obs = jax.random.normal(jax.random.PRNGKey(2), (64, obs_size))
+
+    def flat(outputs):  # the actor gives (mean, std), the critic the value
+        leaves = jax.tree_util.tree_leaves(outputs)
+        assert all(leaf.dtype == jnp.float32 for leaf in leaves)
+        return jnp.concatenate([leaf.ravel() for leaf in leaves])
+
+    for nets_exact, nets_fast, params in ((exact.policy_network, fast.policy_network, policy),
+                                          (exact.value_network, fast.value_network, value)):
+        out_exact = flat(nets_exact.apply(normalizer, params, obs))
+        out_fast = flat(nets_fast.apply(normalizer, params, obs))
+        scale = float(jnp.abs(out_exact).max())
+        np.testing.assert_allclose(out_fast, out_exact, atol=0.03 * scale)
+        assert not np.allclose(out_fast, out_exact, atol=1e-6)  # bfloat16 really ran
+
+        def loss(p, net):
+            return jnp.sum(jnp.sin(flat(net.apply(normalizer, p, obs))))
+
+        grads_exact = jax.grad(loss)(params, nets_exact)
+        grads_fast = jax.grad(loss)(params, nets_fast)
+        for g_exact, g_fast in zip(jax.tree_util.tree_leaves(grads_exact),
+                                   jax.tree_util.tree_leaves(grads_fast)):
+            assert g_fast.dtype == jnp.float32
+            cosine = jnp.vdot(g_exact, g_fast) / (jnp.linalg.norm(g_exact) *
+                                                  jnp.linalg.norm(g_fast))
+            assert float(cosine) > 0.99
 
 
 @pytest.mark.parametrize("output_scale, symmetric", [(0.01, True), (1.0, False)])

@@ -53,10 +53,10 @@ def test_learn_variants_write_one_row_per_variant_with_the_rate_over_the_first(t
     import json
 
     out = tmp_path / "learn.json"
-    bench.main(["--envs", "8", "--learn", "--variants", "ppo.matmul_precision=bfloat16",
+    bench.main(["--envs", "8", "--learn", "--variants", "ppo.compute_dtype=bfloat16",
                 "--out", str(out)] + TINY_SETS)
     rows = json.loads(out.read_text())["results"]
-    assert [r["variant"] for r in rows] == [[], ["ppo.matmul_precision=bfloat16"]]
+    assert [r["variant"] for r in rows] == [[], ["ppo.compute_dtype=bfloat16"]]
     assert all(r["num_envs"] == 8 and r["learn_samples_per_s"] > 0 for r in rows)
     assert rows[0]["over_first"] == 1.0
 
