@@ -145,9 +145,10 @@ def _toy_config(**ppo_overrides):
     return config
 
 
-def test_ppo_with_rnd_and_augmentation_learns_the_toy_task():
+@pytest.mark.parametrize("compute_dtype", ["float32", "bfloat16"])
+def test_ppo_with_rnd_and_augmentation_learns_the_toy_task(compute_dtype):
     env = PointNavigation()
-    trainer = ppo.Trainer(env, _toy_config())
+    trainer = ppo.Trainer(env, _toy_config(compute_dtype=compute_dtype))
     state = trainer.init(jax.random.PRNGKey(0))
     env_state = trainer.reset_envs(jax.random.PRNGKey(1))
     returns = []
