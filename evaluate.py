@@ -127,6 +127,19 @@ def load_actor(ckpt_dir: str) -> Actor:
     return Actor(config, act, (training.normalizer, training.policy_params), policy_label(ckpt_dir))
 
 
+def add_readout_arguments(parser: argparse.ArgumentParser, *, robots: int, distance: float,
+                          seed: int) -> None:
+    """The arguments every read-out of one checkpoint on one level takes (scripts/): --ckpt,
+    --terrain (a terrain type or flat ground), --level, --robots, --distance (m), --seed."""
+    parser.add_argument("--ckpt", required=True)
+    parser.add_argument("--terrain", default="stones_everywhere",
+                        choices=tiles.TERRAIN_TYPES + ("flat",))
+    parser.add_argument("--level", type=int, default=0)
+    parser.add_argument("--robots", type=int, default=robots)
+    parser.add_argument("--distance", type=float, default=distance)
+    parser.add_argument("--seed", type=int, default=seed)
+
+
 def eval_env_config(train_config, terrain: str, levels, distance: float, num_terrains: int):
     """The training env config, set up for a fixed-distance test on `levels` of `terrain`."""
     c = config_dict.ConfigDict(train_config.env.to_dict())

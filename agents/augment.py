@@ -11,7 +11,6 @@ from __future__ import annotations
 
 from typing import Callable
 
-import jax
 import jax.numpy as jnp
 
 MIRRORS = ("lr", "fb", "both")

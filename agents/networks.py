@@ -36,10 +36,10 @@ def make_ppo_networks(observation_size: int, action_size: int,
         raise ValueError(f"ppo.compute_dtype must be one of {sorted(COMPUTE_DTYPES)}, got "
                          f"{config.compute_dtype!r}")
     dtype = COMPUTE_DTYPES[config.compute_dtype]
-    normalize = running_statistics.normalize
-    if dtype != jnp.float32:
-        def normalize(obs, statistics):
-            return running_statistics.normalize(obs, statistics).astype(dtype)
+
+    def normalize(obs, statistics):
+        return running_statistics.normalize(obs, statistics).astype(dtype)
+
     nets = ppo_networks.make_ppo_networks(
         observation_size, action_size,
         preprocess_observations_fn=normalize,

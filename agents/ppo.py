@@ -22,7 +22,6 @@ number of devices.
 
 from __future__ import annotations
 
-import functools
 import math
 from typing import Any
 

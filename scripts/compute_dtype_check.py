@@ -54,12 +54,7 @@ def distortion(exact: tuple, fast: tuple) -> dict:
 def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawTextHelpFormatter)
-    parser.add_argument("--ckpt", required=True)
-    parser.add_argument("--terrain", default="stones_everywhere")
-    parser.add_argument("--level", type=int, default=0)
-    parser.add_argument("--robots", type=int, default=64)
-    parser.add_argument("--distance", type=float, default=2.0)
-    parser.add_argument("--seed", type=int, default=0)
+    evaluate.add_readout_arguments(parser, robots=64, distance=2.0, seed=0)
     parser.add_argument("--out", help="JSON file")
     args = parser.parse_args(argv)
 

@@ -33,7 +33,6 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 
 import envs  # noqa: E402
 import evaluate  # noqa: E402
-from terrains import tiles  # noqa: E402
 
 
 def episode_rows(env, act, robots: int, seed: int, record) -> dict:
@@ -69,14 +68,8 @@ def noise_split(per_draw: np.ndarray, mask: np.ndarray) -> dict:
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawTextHelpFormatter)
-    parser.add_argument("--ckpt", required=True)
-    parser.add_argument("--terrain", default="stones_everywhere",
-                        choices=tiles.TERRAIN_TYPES + ("flat",))
-    parser.add_argument("--level", type=int, default=0)
-    parser.add_argument("--robots", type=int, default=64)
-    parser.add_argument("--distance", type=float, default=2.0)
+    evaluate.add_readout_arguments(parser, robots=64, distance=2.0, seed=3)
     parser.add_argument("--draws", type=int, default=8)
-    parser.add_argument("--seed", type=int, default=3)
     parser.add_argument("--out", help="JSON file for the report")
     args = parser.parse_args(argv)
     config, trainer, training = evaluate.load_training(args.ckpt)

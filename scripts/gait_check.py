@@ -443,13 +443,7 @@ def contact_report(env, rows) -> dict:
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    parser.add_argument("--ckpt", required=True)
-    parser.add_argument("--terrain", default="stones_everywhere",
-                        choices=tiles.TERRAIN_TYPES + ("flat",))
-    parser.add_argument("--level", type=int, default=0)
-    parser.add_argument("--robots", type=int, default=32)
-    parser.add_argument("--distance", type=float, default=3.0)
-    parser.add_argument("--seed", type=int, default=0)
+    evaluate.add_readout_arguments(parser, robots=32, distance=3.0, seed=0)
     parser.add_argument("--sampled", action="store_true", help="sample actions as in training")
     parser.add_argument("--std-scale", type=float, default=1.0,
                         help="with --sampled: the actor's action std times this (more exploration)")

@@ -633,3 +633,23 @@ def test_rnd_predictor_lr_reads_hidden_sizes_and_keeps_its_held_out_seed_apart()
             rnd_predictor_lr.hidden_sizes(bad)
     seeds = rnd_predictor_lr.training_seeds(4)
     assert seeds[0] == 3 and len(set(seeds)) == 4 and 4 not in seeds  # 4 is the held-out set's
+
+
+def test_the_compute_dtype_check_measures_action_and_value_differences_by_hand():
+    import numpy as np
+
+    compute_dtype_check = load_script("compute_dtype_check")
+    std = np.full((4, 2), 0.5)
+    mean = np.zeros((4, 2))
+    value = np.array([0.0, 1.0, 2.0, 3.0])
+    shifted = mean.copy()
+    shifted[3, 0] = 0.1  # one action mean off by 0.2 std
+    report = compute_dtype_check.distortion(((mean, std), value), ((shifted, std), value + 0.01))
+    assert report["samples"] == 4
+    assert report["mean_abs_diff_over_std"]["max"] == pytest.approx(0.2)
+    assert report["mean_abs_diff_over_std"]["median"] == 0.0
+    # Equal stds: the KL is the squared mean difference over twice the variance.
+    assert report["kl"]["max"] == pytest.approx(0.1 ** 2 / (2 * 0.25))
+    assert report["kl"]["mean"] == pytest.approx(0.1 ** 2 / (2 * 0.25) / 4)
+    assert report["value_abs_diff"]["median"] == pytest.approx(0.01)
+    assert report["value_std"] == pytest.approx(value.std())
