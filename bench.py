@@ -23,7 +23,7 @@
     KEY=VALUE groups, on top of `--set`), each variant of the env settings on a freshly built env,
     with the rate over the first: solver settings compared in one process on one GPU. With
     `--learn`, the learning step alone (RND, GAE, the augmented epochs) on a random rollout
-    instead: e.g. matmul precisions.
+    instead, e.g. `ppo.compute_dtype=bfloat16`; with `--train`, whole training iterations (c).
 (f) `--profile`: where the time of one call of (a) goes (with `--learn` of the learning step,
     with `--train` of a whole training iteration): the JAX profiler's trace summarized per
     timeline (on a GPU, per stream: kernels) as the ops with the most time, their counts and
@@ -375,7 +375,7 @@ def main(argv=None):
         return bench_scaling(env, train_config, args.envs[0], args.scaling, report, args.out)
     if args.variants:
         return bench_variants(env, configs, variants, args.envs, args.steps, report, args.out,
-                              learn=args.learn, action_noise=args.action_noise)
+                              learn=args.learn, train=args.train, action_noise=args.action_noise)
     print(f"{'envs':>7} {'physics steps/s':>16} {'env steps/s':>12} {'env/physics time':>17}")
     for num_envs in args.envs:
         row = bench_env(env, num_envs, args.steps, action_noise=args.action_noise)
@@ -438,20 +438,26 @@ def bench_scaling(env, config, envs_per_device: int, device_counts, report: dict
 
 
 def bench_variants(env, configs, variants, env_counts, steps: int, report: dict,
-                   out: pathlib.Path, learn: bool = False, action_noise: float = 0.0):
-    """Bare-physics env-steps/s (or with `learn`, the learning step's samples/s) of each config
-    (the first: no variant) at each env count, and the rate over the first config's at the same
-    count."""
-    rate = "learn_samples_per_s" if learn else "physics_steps_per_s"
+                   out: pathlib.Path, learn: bool = False, train: bool = False,
+                   action_noise: float = 0.0):
+    """Bare-physics env-steps/s (with `learn`, the learning step's samples/s; with `train`, whole
+    training iterations' env-steps/s) of each config (the first: no variant) at each env count,
+    and the rate over the first config's at the same count."""
+    rate = ("learn_samples_per_s" if learn else "train_steps_per_s" if train
+            else "physics_steps_per_s")
     print(f"{'variant':<44} {'envs':>7} {rate:>20} {'vs first':>9}")
     first = {}
     for i, (config, variant) in enumerate(zip(configs, variants)):
         if config.env != configs[0].env:  # a fresh env: sim settings are compiled into the model
             env = envs.make(config.env_name, config.env)
         for num_envs in env_counts:
-            timing = (bench_learn(env, config, num_envs) if learn
-                      else bench_env(env, num_envs, steps, physics_only=True,
-                                     action_noise=action_noise))
+            if learn:
+                timing = bench_learn(env, config, num_envs)
+            elif train:
+                timing = bench_train(env, config, num_envs)
+            else:
+                timing = bench_env(env, num_envs, steps, physics_only=True,
+                                   action_noise=action_noise)
             row = dict(variant=variant, num_envs=num_envs)
             row.update(timing)
             first.setdefault(num_envs, row[rate])
