@@ -33,6 +33,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from agents import checkpoint
+from agents.networks import POLICY_MEAN_LAYER
 
 FORMAT = "risky-terrains-policy/1"
 FILES = ("policy.npz", "policy.json", "policy.stablehlo")
@@ -61,11 +62,12 @@ def actor_layers(policy_params) -> list[tuple[np.ndarray, np.ndarray]]:
     mean layer `Dense_0`; its `std_param` (exploration noise) is not part of the deployed policy.
     """
     params = policy_params["params"]
-    if "MLP_0" not in params or "Dense_0" not in params:
-        raise ValueError(f"expected Brax's actor layout (MLP_0, Dense_0), got {sorted(params)}")
+    if "MLP_0" not in params or POLICY_MEAN_LAYER not in params:
+        raise ValueError(f"expected Brax's actor layout (MLP_0, {POLICY_MEAN_LAYER}), got "
+                         f"{sorted(params)}")
     hidden = params["MLP_0"]
     names = sorted(hidden, key=lambda name: int(name.rsplit("_", 1)[-1]))
-    layers = [hidden[name] for name in names] + [params["Dense_0"]]
+    layers = [hidden[name] for name in names] + [params[POLICY_MEAN_LAYER]]
     return [(np.asarray(layer["kernel"], np.float32), np.asarray(layer["bias"], np.float32))
             for layer in layers]
 

@@ -12,9 +12,10 @@ from ml_collections import config_dict
 
 ACTIVATIONS = {"elu": linen.elu, "relu": linen.relu, "swish": linen.swish, "tanh": linen.tanh}
 COMPUTE_DTYPES = {"float32": jnp.float32, "bfloat16": jnp.bfloat16}
-# The layers that stay in float32 under a bfloat16 `compute_dtype`: the actor's mean layer and
-# action std, and the critic's output layer (named by Brax's PPO network layout).
-POLICY_OUTPUT_LAYERS = ("Dense_0", "std_param")
+# The actor's output params in Brax's PPO network layout (`noise_std_type="scalar"`): the Dense
+# layer that outputs the Gaussian mean and the state-independent std. Both stay float32 under a
+# bfloat16 `compute_dtype`, as does the critic's last layer.
+POLICY_MEAN_LAYER, POLICY_STD = "Dense_0", "std_param"
 
 
 def make_ppo_networks(observation_size: int, action_size: int,
@@ -51,7 +52,8 @@ def make_ppo_networks(observation_size: int, action_size: int,
         return nets
     value_output = f"hidden_{len(config.value_hidden_sizes)}"
     return nets.replace(
-        policy_network=_hidden_layers_in(nets.policy_network, dtype, POLICY_OUTPUT_LAYERS),
+        policy_network=_hidden_layers_in(nets.policy_network, dtype,
+                                         (POLICY_MEAN_LAYER, POLICY_STD)),
         value_network=_hidden_layers_in(nets.value_network, dtype, (value_output,)))
 
 
@@ -82,13 +84,13 @@ def scale_mean_layer(policy_params, scale: float):
     With `noise_std_type="scalar"` Brax's actor is an MLP of hidden layers followed by one Dense
     layer for the mean (`Dense_0`) and a separate `std_param`.
     """
-    return _scale_actor_part(policy_params, "Dense_0", "mean layer", scale)
+    return _scale_actor_part(policy_params, POLICY_MEAN_LAYER, "mean layer", scale)
 
 
 def scale_action_std(policy_params, scale: float):
     """The actor's params with its state-independent action std (`std_param`) times `scale`: the
     same mean, a `scale` times wider Gaussian."""
-    return _scale_actor_part(policy_params, "std_param", "action std", scale)
+    return _scale_actor_part(policy_params, POLICY_STD, "action std", scale)
 
 
 def _scale_actor_part(policy_params, name: str, what: str, scale: float):
