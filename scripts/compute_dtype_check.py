@@ -28,6 +28,7 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 import envs  # noqa: E402
 import evaluate  # noqa: E402
 from agents import networks  # noqa: E402
+from scripts.curiosity_noise import episode_rows  # noqa: E402
 
 
 def distortion(exact: tuple, fast: tuple) -> dict:
@@ -62,21 +63,9 @@ def main(argv=None) -> dict:
     env = envs.make(config.env_name, evaluate.eval_env_config(
         config, args.terrain, [args.level], args.distance, num_terrains=2))
     act = trainer.policy(training, deterministic=True)
-
-    @jax.jit
-    def observations(keys):
-        state = jax.vmap(env.reset_on_band, in_axes=(0, None))(keys, jnp.int32(0))
-
-        def one_step(state, _):
-            next_state = jax.vmap(env.step)(state, act(state.obs, None))
-            return next_state, (state.obs, state.done == 0)
-
-        _, (obs, live) = jax.lax.scan(one_step, state, None, length=env.max_episode_steps - 1)
-        return obs, live
-
-    obs, live = observations(jax.random.split(jax.random.PRNGKey(args.seed), args.robots))
-    live = np.cumprod(np.asarray(live), axis=0).astype(bool)  # until each robot's episode ends
-    obs = jnp.asarray(np.asarray(obs)[live])
+    rows = episode_rows(env, act, args.robots, args.seed,
+                        lambda state, action, key: {"obs": state.obs})
+    obs = jnp.asarray(rows["obs"][rows["alive"]])  # until each robot's episode ends
     mirrored = jnp.concatenate([env.mirror_observation(obs, kind)
                                 for kind in config.augment.mirrors])
 
