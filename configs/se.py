@@ -24,8 +24,9 @@ def generalist_settings(config):
         (1.6 % of 512 level-0 read-out episodes against 3.7 %, 1.2 % against 11.3 % on flat
         ground) and crossed as often (26.8 % against 28.1 %); results/hold_ab_h200.md.
     The specialists keep the two PPO settings (`common.generalist_ppo`), not the first or the last.
-    The termination penalty (-50 once) and the initial std (0.5) are env and PPO defaults, with
-    their reasons there (envs/rewards.py, results/ab1_h200.md).
+    The termination penalty (-50 once), the initial std (0.5) and the curiosity reward per control
+    step (50 times the paper's weight as rsl_rl applies it, x dt) are env and PPO defaults, with
+    their reasons there (envs/rewards.py, results/ab1_h200.md, Trainer.intrinsic_reward).
     """
     config.env.rewards.move_in_direction.iterations = 1000
     config.rnd.pays_after_arrival = False
