@@ -55,7 +55,7 @@ def read_metrics(run: pathlib.Path) -> list[dict]:
 
 def run_label(run: pathlib.Path) -> str:
     """A run's name in the legend: a run directory's own; for a metrics file, its stem before
-    `metrics.jsonl[.gz]` (results/rnd_weight50_cpu_metrics.jsonl: "rnd_weight50_cpu"), or its
+    `metrics.jsonl[.gz]` (results/rnd_weight50_cpu_metrics.jsonl.gz: "rnd_weight50_cpu"), or its
     folder's name when that is all the file is called (a workdir's metrics.jsonl)."""
     if run.is_dir():
         return run.name
