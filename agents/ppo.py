@@ -412,9 +412,9 @@ class Trainer:
         obs [..., O] and action [..., A].
 
         Per step, not scaled by dt like the env's terms: a measured deviation, 50 times the
-        paper's `c_curio = 1.0` as rsl_rl's runner applies it (it multiplies the weight by the
-        control step, `resolve_rnd_config`; its reward is the L2 norm of M1 - M2, ours the paper's
-        mean absolute error). As a rate (x dt, `rnd.reward_weight=0.02` here) it paid ~0.3 per
+        paper's `c_curio = 1.0` as rsl_rl applies it (it multiplies the weight by the control
+        step, in `resolve_rnd_config` or, in older versions, the runner's constructor; its reward
+        is the L2 norm of M1 - M2, ours the paper's mean absolute error). As a rate (x dt, `rnd.reward_weight=0.02` here) it paid ~0.3 per
         episode for trying a gap against 50 for a fall, and checkpoint 3031 stayed at the first
         gap. After 222 CPU iterations from 3031, per step it reached 96 of 512 level-0 targets 2 m
         away, against 26 for a control at the rate (`results/rnd_weight_cpu.md`).
