@@ -5,6 +5,7 @@ waypoint following and push recovery.
     python evaluate.py --ckpt DIR --terrain stones_everywhere --level 9 --distances 1,2,3,4,5,6
     python evaluate.py --ckpt DIR1 DIR2 ... --levels 0-9 --distance 6   (one curve each)
     python evaluate.py --transfer --ckpts se=DIR s2=DIR bb=DIR sb=DIR [--trials 200]
+    python evaluate.py --transfer --ckpts a=DIR --variants tiny --distance 1 --trials 2 --terrains 1
     python evaluate.py --ckpt DIR --waypoints --level 9 [--count 6 --radius 2 --segment-time 4]
     python evaluate.py --ckpt DIR --push --level 5 --distance 6 [--forces 0,25,50,75,100,150]
 
@@ -23,9 +24,11 @@ Several `--ckpt` directories give one curve each, every checkpoint tested as its
 it; checkpoints of one run share the test and its compile.
 
 The transfer matrix (the paper's Fig. 10): for each policy and terrain type, the highest level whose
-success rate over 3.5 m is at least 80 %; -1 ("<0") when even level 0 is below 80 %. Every policy
-meets the same test on a terrain, set up from the config trained on it (`configs.for_terrain`: its
-episode length, spawn and target headings, randomization), so all share one compile per terrain.
+success rate over 3.5 m (`--distance`) is at least 80 %; -1 ("<0") when even level 0 is below 80 %.
+Every policy meets the same test on a terrain, set up from the config trained on it
+(`configs.for_terrain`: its episode length, spawn and target headings, randomization), so all share
+one compile per terrain. `--variants tiny` sets those tests up from the tiny configs instead (1.4 s
+episodes at 1.5 m, stretched with the distance): a quick matrix on a CPU, not the paper's.
 
 Waypoint following (Fig. 5): courses of target positions and headings around the spawn point
 (`follow_waypoints`); the fraction of waypoints reached, of courses completed, falls, and a top view
@@ -62,7 +65,8 @@ from configs import common  # noqa: E402
 from envs import navigation  # noqa: E402
 from terrains import tiles  # noqa: E402
 
-TRANSFER_DISTANCE = 3.5
+DISTANCE = 6.0  # m, the paper's success vs level (Fig. 7)
+TRANSFER_DISTANCE = 3.5  # m, the paper's transfer matrix (Fig. 10)
 TRANSFER_THRESHOLD = 0.8
 PUSH_DURATION = 0.4  # s, the paper's Fig. 6 (forces on all four feet, up to ~100 N each)
 PUSH_ONSET = (0.1, 0.5)  # fractions of the episode: the push comes while the robot crosses
@@ -422,7 +426,7 @@ def _plot(x, series: dict, xlabel: str, title: str, out: pathlib.Path):
     plt.close(fig)
 
 
-def _plot_matrix(matrix: dict, policies, terrain_names, out: pathlib.Path):
+def _plot_matrix(matrix: dict, policies, terrain_names, distance: float, out: pathlib.Path):
     values = np.array([[matrix[p][t] for t in terrain_names] for p in policies], float)
     fig, ax = plt.subplots(figsize=(5.5, 4.2), layout="constrained")
     ax.imshow(values, cmap="viridis", vmin=-1, vmax=9)
@@ -435,7 +439,7 @@ def _plot_matrix(matrix: dict, policies, terrain_names, out: pathlib.Path):
             v = int(values[i, j])
             ax.text(j, i, "<0" if v < 0 else f"{v}/9", ha="center", va="center",
                     color="white" if v < 5 else "black")
-    ax.set_title(f"max level crossed for {TRANSFER_DISTANCE} m with >= 80 % success", fontsize=9)
+    ax.set_title(f"max level crossed for {distance:g} m with >= 80 % success", fontsize=9)
     fig.savefig(out, dpi=120)
     plt.close(fig)
 
@@ -447,11 +451,15 @@ def main(argv=None):
                              "distance, one line each (each tested as its own run trained it)")
     parser.add_argument("--terrain", default="stones_everywhere", choices=tiles.TERRAIN_TYPES)
     parser.add_argument("--levels", default="0-9", help="e.g. 0-9 or 0,5,9")
-    parser.add_argument("--distance", type=float, default=6.0)
+    parser.add_argument("--distance", type=float, default=None,
+                        help=f"m, {DISTANCE} by default ({TRANSFER_DISTANCE} for --transfer)")
     parser.add_argument("--level", type=int, default=9, help="the level for --distances")
     parser.add_argument("--distances", help="comma-separated distances: success vs distance")
     parser.add_argument("--transfer", action="store_true", help="the transferability matrix")
     parser.add_argument("--ckpts", nargs="+", default=[], help="NAME=DIR pairs for --transfer")
+    parser.add_argument("--variants", default="proposed",
+                        help="--transfer: config variants each terrain's test is set up from "
+                             "(e.g. tiny, for a quick matrix on a CPU)")
     parser.add_argument("--waypoints", action="store_true",
                         help="waypoint following on --level (the paper's Fig. 5)")
     parser.add_argument("--count", type=int, default=6, help="waypoints per course")
@@ -481,6 +489,11 @@ def main(argv=None):
         parser.error(f"--forces must be comma-separated numbers (N), got {args.forces!r}")
     if len(args.ckpt) > 1 and (args.waypoints or args.push):
         parser.error("--waypoints and --push take one --ckpt")
+    if args.variants != "proposed" and not args.transfer:
+        parser.error("--variants sets up the --transfer tests; the other tests use each "
+                     "checkpoint's own config")
+    if args.distance is None:
+        args.distance = TRANSFER_DISTANCE if args.transfer else DISTANCE
     args.out.mkdir(parents=True, exist_ok=True)
     settings = {k: (str(v) if isinstance(v, pathlib.Path) else v) for k, v in vars(args).items()}
     settings.update(date=datetime.date.today().isoformat(), device=jax.devices()[0].device_kind)
@@ -497,16 +510,16 @@ def main(argv=None):
         # Every policy meets the same test on a terrain, set up from the config trained on it
         # (its episode length, spawn yaw, randomization), and shares one compile there.
         for terrain in tiles.TERRAIN_TYPES:
-            test_config = configs.for_terrain(terrain)
+            test_config = configs.for_terrain(terrain, args.variants)
             for name, actor in actors.items():
                 r = success_rates(actor, test_config, terrain, list(range(tiles.NUM_LEVELS)),
-                                  TRANSFER_DISTANCE, args.trials, args.terrains, args.seed)
+                                  args.distance, args.trials, args.terrains, args.seed)
                 rates[name][terrain] = r
                 matrix[name][terrain] = transfer_value(r)
                 print(f"{name} on {terrain}: {matrix[name][terrain]} ({r})", flush=True)
         stem = args.name or "transfer"
         result = {"transfer_matrix": matrix, "success_by_level": rates, "settings": settings}
-        _plot_matrix(matrix, [p[0] for p in pairs], list(tiles.TERRAIN_TYPES),
+        _plot_matrix(matrix, [p[0] for p in pairs], list(tiles.TERRAIN_TYPES), args.distance,
                      args.out / f"{stem}.png")
     elif args.waypoints or args.push:
         if not args.ckpt:

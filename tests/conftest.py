@@ -51,14 +51,17 @@ def load_script(name: str):
     return module
 
 
-# Most of the suite's time is in test_runner.py (a tiny generalist trained, resumed, evaluated,
-# rendered, finetuned); with pytest-xdist's `--dist loadfile` (pyproject.toml) it goes to a worker
-# first so that the other files share the other worker instead of waiting behind it.
-SLOWEST_FIRST = ("test_runner.py",)
+# The two slowest files (a tiny generalist trained, resumed and finetuned; every evaluation mode
+# compiled and a clip rendered): with pytest-xdist's `--dist loadfile` and no reordering by test
+# count (pyproject.toml) each goes to its own worker first, and the other files fill in behind.
+SLOWEST_FIRST = ("test_runner.py", "test_evaluate.py")
 
 
 def pytest_collection_modifyitems(items):
-    items.sort(key=lambda item: item.path.name not in SLOWEST_FIRST)  # stable: file order kept
+    def rank(item):
+        name = item.path.name
+        return SLOWEST_FIRST.index(name) if name in SLOWEST_FIRST else len(SLOWEST_FIRST)
+    items.sort(key=rank)  # stable: the other files keep their order
 
 
 @pytest.fixture(scope="session")

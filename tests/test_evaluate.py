@@ -1,0 +1,150 @@
+"""evaluate.py and render.py on a tiny generalist's checkpoint: every evaluation mode, a clip, and
+the render helpers. The checkpoint is initialised, not trained (training is test_runner.py's), so
+this file needs no compiled training step and runs beside test_runner.py on another worker."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import jax
+import pytest
+
+import envs
+import evaluate
+from agents import checkpoint, runner
+from agents.ppo import Trainer
+from configs import se
+from terrains import tiles
+from tests.conftest import ROOT
+
+
+@pytest.fixture(scope="module")
+def untrained_generalist(tmp_path_factory):
+    """A run folder whose `checkpoints` hold the tiny generalist at iteration 0, as a run saves it."""
+    workdir = tmp_path_factory.mktemp("untrained_generalist")
+    config = se.get_config("tiny")
+    env = envs.make(config.env_name, config.env)
+    meta = checkpoint.meta_of(config, env.observation_size, env.action_size)
+    state = Trainer(env, config).init(jax.random.PRNGKey(0))
+    saved = runner.checkpoint_template(state, meta)  # the curriculum: every env on band 0
+    checkpoint.save(checkpoint.manager(workdir / "checkpoints"), 0, saved, dict(meta, env_steps=0),
+                    wait=True)
+    return workdir
+
+
+def test_evaluate_and_render_a_tiny_checkpoint(untrained_generalist, tmp_path):
+    generalist = untrained_generalist
+    result = evaluate.main(["--ckpt", str(generalist / "checkpoints"), "--levels", "0,9",
+                            "--distance", "1.0", "--trials", "4", "--terrains", "2",
+                            "--out", str(tmp_path)])
+    assert set(result["success_by_level"]) == {"0", "9"}
+    assert all(0.0 <= v <= 1.0 for v in result["success_by_level"].values())
+    assert (tmp_path / "success_vs_level_stones_everywhere_1m.png").stat().st_size > 5000
+    # Several checkpoints of one run's test: one compile, one curve each, labels kept apart.
+    compiled = evaluate.compilations
+    result = evaluate.main(["--ckpt", str(generalist / "checkpoints"), str(generalist / "checkpoints"),
+                            "--levels", "0,9", "--distance", "1.0", "--trials", "4",
+                            "--terrains", "2", "--out", str(tmp_path), "--name", "two"])
+    assert evaluate.compilations == compiled  # the same test as above, already compiled
+    first, second = result["success_by_level"].values()
+    assert list(result["success_by_level"]) == [generalist.name, f"{generalist.name}-2"]
+    assert first == second == {"0": first["0"], "9": first["9"]}
+    # Success vs distance on one level (the paper's Fig. 8): one key per distance, its own plot.
+    result = evaluate.main(["--ckpt", str(generalist / "checkpoints"), "--level", "0",
+                            "--distances", "0.5,1", "--trials", "4", "--terrains", "1",
+                            "--out", str(tmp_path)])
+    assert list(result["success_by_distance"]) == ["0.5", "1.0"]
+    assert all(0.0 <= v <= 1.0 for v in result["success_by_distance"].values())
+    assert result["settings"]["distances"] == "0.5,1"
+    assert (tmp_path / "success_vs_distance_stones_everywhere_level0.png").stat().st_size > 5000
+    # The transfer matrix: every policy on each terrain's own test (its tiny config's, for short
+    # episodes here), one compile per terrain.
+    with pytest.raises(SystemExit):  # the variants set up the transfer tests only
+        evaluate.main(["--ckpt", str(generalist / "checkpoints"), "--variants", "tiny"])
+    compiled = evaluate.compilations
+    result = evaluate.main(["--transfer", "--ckpts", f"a={generalist / 'checkpoints'}",
+                            f"b={generalist / 'checkpoints'}", "--variants", "tiny",
+                            "--distance", "1.0", "--trials", "1", "--terrains", "1",
+                            "--out", str(tmp_path)])
+    assert evaluate.compilations - compiled == len(tiles.TERRAIN_TYPES)
+    assert (result["settings"]["distance"], result["settings"]["variants"]) == (1.0, "tiny")
+    matrix = result["transfer_matrix"]
+    assert list(matrix) == ["a", "b"] and matrix["a"] == matrix["b"]
+    assert set(matrix["a"]) == set(tiles.TERRAIN_TYPES)
+    assert all(-1 <= v < tiles.NUM_LEVELS for v in matrix["a"].values())
+    assert (tmp_path / "transfer.png").stat().st_size > 5000
+    result = evaluate.main(["--ckpt", str(generalist / "checkpoints"), "--waypoints", "--level", "0",
+                            "--count", "3", "--radius", "0.5", "--segment-time", "0.4",
+                            "--trials", "4", "--terrains", "1", "--out", str(tmp_path)])
+    summary = result["waypoints"]
+    assert all(0.0 <= summary[k] <= 1.0 for k in ("waypoints_reached", "courses_completed", "fell"))
+    assert (tmp_path / "waypoints_stones_everywhere_level0.png").stat().st_size > 5000
+    result = evaluate.main(["--ckpt", str(generalist / "checkpoints"), "--push", "--level", "0",
+                            "--distance", "1.0", "--forces", "0,300", "--trials", "4",
+                            "--terrains", "1", "--out", str(tmp_path)])
+    assert set(result["success_by_force"]) == set(result["fell_by_force"]) == {"0", "300"}
+    assert (tmp_path / "push_recovery_stones_everywhere_level0.png").stat().st_size > 5000
+    # Rendering runs as its own process, as a user runs it.
+    out = tmp_path / "clip.gif"
+    result = subprocess.run(
+        [sys.executable, "render.py", "--ckpt", str(generalist / "checkpoints"), "--level", "9",
+         "--distance", "1.0", "--width", "96", "--height", "64", "--every", "10", "--out", str(out)],
+        cwd=ROOT, capture_output=True, text=True, timeout=600,
+        env=dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "osmesa")))
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert out.read_bytes()[:6] == b"GIF89a" and "frames" in result.stdout
+
+
+def test_the_plot_names_a_run_s_checkpoints_folder_by_its_run():
+    assert evaluate.policy_label("/tmp/rnd50cpu/checkpoints") == "rnd50cpu"
+    assert evaluate.policy_label("/tmp/rnd50cpu/checkpoints/") == "rnd50cpu"
+    assert evaluate.policy_label("checkpoints/generalist") == "generalist"
+
+
+def test_target_markers_set_every_field_of_their_scene_slots():
+    import mujoco
+    import numpy as np
+
+    import render
+
+    model = mujoco.MjModel.from_xml_string(
+        "<mujoco><asset><texture name='t' type='2d' builtin='checker' width='8' height='8'/>"
+        "<material name='m' texture='t'/></asset>"
+        "<worldbody><geom type='box' size='.1 .1 .1' material='m'/></worldbody></mujoco>")
+    scene = mujoco.MjvScene(model, maxgeom=3)
+    for geom in scene.geoms:  # what a fresh scene's memory may hold: a stale material id
+        geom.matid, geom.dataid, geom.objid, geom.segid, geom.texcoord = 10**6, 10**6, 7, 7, 1
+    render._add_target(scene, np.array([1.0, 2.0]), np.pi / 2, (0.1, 0.9, 0.2, 0.8))
+    assert scene.ngeom == 2
+    sphere, arrow = scene.geoms[0], scene.geoms[1]
+    assert sphere.type == mujoco.mjtGeom.mjGEOM_SPHERE and arrow.type == mujoco.mjtGeom.mjGEOM_ARROW
+    for geom in (sphere, arrow):
+        assert (geom.matid, geom.dataid, geom.objid, geom.segid, geom.texcoord) == (-1, -1, -1, -1, 0)
+        assert geom.category == mujoco.mjtCatBit.mjCAT_DECOR
+        np.testing.assert_allclose(geom.rgba, (0.1, 0.9, 0.2, 0.8), rtol=1e-6)
+    np.testing.assert_allclose(sphere.pos, (1.0, 2.0, 0.05))
+    np.testing.assert_allclose(sphere.size, (0.08, 0.08, 0.08), rtol=1e-6)  # round, not flattened
+    np.testing.assert_allclose(arrow.mat.reshape(3, 3)[:, 2], (0.0, 1.0, 0.0), atol=1e-6)  # along +y
+    render._add_target(scene, np.zeros(2), 0.0, (1, 1, 1, 1))  # no room for two more: drawn no more
+    assert scene.ngeom == 2
+
+
+def test_a_course_clip_ends_at_the_fall_or_the_last_waypoint():
+    import numpy as np
+
+    import render
+
+    qpos = np.arange(6, dtype=float)[:, None, None] * np.ones((1, 1, 19))
+    waypoint = np.array([0, 0, 1, 1, 2, 2])[:, None]
+    fell_at_3 = np.array([1, 1, 1, 0, 0, 0], bool)[:, None]
+    frames, current = render.course_frames({"qpos": qpos, "waypoint": waypoint,
+                                            "alive": fell_at_3}, count=3)
+    # The fall's step (3) already holds the auto-reset's new episode: the clip ends before it.
+    assert frames[:, 0].tolist() == [0, 1, 2] and current.tolist() == [0, 0, 1]
+    done_at_4 = {"qpos": qpos, "waypoint": waypoint, "alive": np.ones((6, 1), bool)}
+    frames, current = render.course_frames(done_at_4, count=2)
+    assert frames[:, 0].tolist() == [0, 1, 2, 3, 4] and current.tolist() == [0, 0, 1, 1, 1]
+    frames, _ = render.course_frames(done_at_4, count=3)
+    assert len(frames) == 6  # still walking at the end of the trace: all of it
