@@ -505,12 +505,15 @@ def main(argv=None):
             parser.error("--transfer needs --ckpts NAME=DIR [NAME=DIR ...]")
         if len({name for name, _ in pairs}) < len(pairs):
             parser.error(f"--ckpts names must differ, got {[name for name, _ in pairs]}")
+        try:  # a mistyped variant stops here, before any checkpoint is loaded
+            test_configs = {t: configs.for_terrain(t, args.variants) for t in tiles.TERRAIN_TYPES}
+        except ValueError as error:
+            parser.error(str(error))
         actors = {name: load_actor(directory) for name, directory in pairs}
         matrix, rates = {name: {} for name in actors}, {name: {} for name in actors}
         # Every policy meets the same test on a terrain, set up from the config trained on it
         # (its episode length, spawn yaw, randomization), and shares one compile there.
-        for terrain in tiles.TERRAIN_TYPES:
-            test_config = configs.for_terrain(terrain, args.variants)
+        for terrain, test_config in test_configs.items():
             for name, actor in actors.items():
                 r = success_rates(actor, test_config, terrain, list(range(tiles.NUM_LEVELS)),
                                   args.distance, args.trials, args.terrains, args.seed)

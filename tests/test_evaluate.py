@@ -63,6 +63,8 @@ def test_evaluate_and_render_a_tiny_checkpoint(untrained_generalist, tmp_path):
     # episodes here), one compile per terrain.
     with pytest.raises(SystemExit):  # the variants set up the transfer tests only
         evaluate.main(["--ckpt", str(generalist / "checkpoints"), "--variants", "tiny"])
+    with pytest.raises(SystemExit, match="2"):  # a mistyped variant, before anything is loaded
+        evaluate.main(["--transfer", "--ckpts", "a=/nonexistent", "--variants", "tiny,fast"])
     compiled = evaluate.compilations
     result = evaluate.main(["--transfer", "--ckpts", f"a={generalist / 'checkpoints'}",
                             f"b={generalist / 'checkpoints'}", "--variants", "tiny",
