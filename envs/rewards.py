@@ -96,7 +96,8 @@ def _at_target(x: RewardInputs, c: config_dict.ConfigDict) -> jax.Array:
 
 
 def position_tracking(x, c):
-    return duration_mask(x, c.duration) / (1.0 + x.distance ** 2)
+    """The table's 1 / (1 + d^2) with d in units of `c.scale` (1 m: the paper's)."""
+    return duration_mask(x, c.duration) / (1.0 + (x.distance / c.scale) ** 2)
 
 
 def heading_tracking(x, c):
@@ -198,7 +199,7 @@ def default_config() -> config_dict.ConfigDict:
     The "S2" and "BB" overrides of the table live in `configs/s2.py` and `configs/bb.py`.
     """
     return config_dict.ConfigDict(dict(
-        position_tracking=dict(weight=10.0, duration=2.0),
+        position_tracking=dict(weight=10.0, duration=2.0, scale=1.0),
         heading_tracking=dict(weight=5.0, radius=2.0, duration=4.0),
         termination=dict(weight=-50.0, per_second=False),  # table: -200 (see above)
         collision=dict(weight=-1.0),

@@ -42,6 +42,9 @@ def test_masks():
 def test_tracking_terms():
     x = _inputs()
     assert _value("position_tracking", x) == pytest.approx(10 * DT * 0.5 / (1 + 0.25))
+    sharp = rewards.default_config()
+    sharp.position_tracking.scale = 0.25  # 0.5 m short is 2 units short: a fifth of the reward
+    assert _value("position_tracking", x, sharp) == pytest.approx(10 * DT * 0.5 / (1 + 4))
     assert _value("heading_tracking", x) == pytest.approx(5 * DT * (1 / 4) / (1 + 0.09))
     far = _inputs(distance=jnp.array(2.5))
     assert _value("heading_tracking", far) == 0.0  # outside delta_p(2)
