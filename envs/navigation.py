@@ -407,9 +407,14 @@ class NavigationEnv(Env):
     def _foot_contact_matrix(self) -> np.ndarray:
         """[contacts of dim 3, 4] one-hot: which foot each contact slot belongs to."""
         self.use_collider()
-        data = jax.jit(mjx.forward)(self.mjx_model, self._template)
+        # The slots' geoms are fixed by the model's collision pairs, not by the state: colliding
+        # the template alone gives them, without compiling a whole `mjx.forward` (10-15 s a model
+        # on a CPU, for every env built).
+        contact = jax.jit(lambda m, d: mjx.collision(m, d)._impl.contact)(self.mjx_model,
+                                                                        self._template)
+        data = self._template.tree_replace({"_impl.contact": contact})
         _, slots = mjx_support.contact_force_dim(self.mjx_model, data, 3)
-        geoms = np.asarray(data._impl.contact.geom)[slots]
+        geoms = np.asarray(contact.geom)[slots]
         feet = [self.mj_model.geom(n).id for n in anymal_d.FOOT_GEOMS]
         return np.stack([np.any(geoms == f, axis=1) for f in feet], axis=1).astype(np.float32)
 

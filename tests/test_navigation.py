@@ -52,6 +52,13 @@ def test_reset_and_step_shapes_no_nan_and_auto_reset(stones_env, stones_batch):
     assert hist.shape == (4, 2) and np.all(hist.sum(axis=1) == 1)
 
 
+def test_each_foot_owns_its_heightfield_contact_slots(stones_env):
+    """On the heightfield each foot sphere has `sim.sphere_contacts` slots, none shared."""
+    slots = np.asarray(stones_env._foot_contacts)
+    assert set(slots.sum(axis=1)) <= {0.0, 1.0}
+    np.testing.assert_array_equal(slots.sum(axis=0), stones_env.config.sim.sphere_contacts)
+
+
 def test_an_env_steps_with_its_own_collider_after_another_is_set(stones_env):
     """MJX's sphere-heightfield collider table is process-wide: an env built (or a test run)
     later with another collider or contact count must not change how this env's step traces."""
@@ -242,6 +249,16 @@ def test_standing_on_low_friction_has_no_contact_chatter(flat_env, flat_step):
     assert float(state.done) == 0.0 and float(state.info["step"]) == 125
     assert float(state.pipeline_state.qpos[2]) > 0.5
     assert float(state.metrics["sum/contact_force"]) == settled
+    # The feet carry the robot: each contact slot's force is counted on its own foot, once. The
+    # magnitudes hold the stance's outward friction too (~0.5 x the load: 1.12 x the weight).
+    feet = np.asarray(flat_env._feet_force(flat_env.mjx_model, state.pipeline_state))
+    weight = float(flat_env.mj_model.body_subtreemass[0]) * 9.81
+    assert weight < feet.sum() < 1.15 * weight
+    np.testing.assert_array_less(0.15 * weight, feet)
+    slots = np.asarray(flat_env._foot_contacts)
+    assert set(slots.sum(axis=1)) <= {0.0, 1.0}
+    per_foot = slots.sum(axis=0)  # one plane contact each here; `sim.sphere_contacts` on a field
+    assert per_foot.min() == per_foot.max() >= 1
 
 
 def test_spawn_keeps_the_footprint_on_the_platform_and_the_lowest_foot_just_above_the_terrain(
