@@ -13,7 +13,9 @@ Success: the robot does not fall (base touching the terrain, base below the ston
 its episode within `success_radius` (0.5 m, the training config's) of a target `distance` metres from
 its spawn point, in a random direction on Stones-Everywhere and along the course on the other
 terrains. Episodes last the training's longest episode, stretched in proportion when the distance
-exceeds the training's farthest target (6 m on Stones-Everywhere: 7 s x 6 / 4.9 = 8.6 s).
+exceeds the training's farthest target (6 m on Stones-Everywhere: 7 s x 6 / 4.9 = 8.6 s). A sweep
+over distances (`--distances`, Fig. 8) runs every distance on one env and one compile: the tiles
+of the farthest, the same spawns at each distance, each robot's target and episode its own.
 
 Each level is tested on `--terrains` randomized tiles (10 by default, so 100 terrains over 10 levels)
 with `--trials` robots per level (1000 by default, spread evenly over its tiles), all levels in one
@@ -148,8 +150,7 @@ def eval_env_config(train_config, terrain: str, levels, distance: float, num_ter
     """The training env config, set up for a fixed-distance test on `levels` of `terrain`."""
     c = config_dict.ConfigDict(train_config.env.to_dict())
     task = c.task
-    farthest = float(task.target_distance[1])
-    length = float(task.episode_length[1]) * max(1.0, distance / farthest)
+    length = episode_seconds(train_config, distance)
     c.terrain.update(name=terrain, levels=tuple(int(v) for v in levels), num_variants=num_terrains,
                      tile_size=2.0 * math.ceil(distance + 1.0))
     task.update(target_distance=(distance, distance), episode_length=(length, length),
@@ -159,8 +160,16 @@ def eval_env_config(train_config, terrain: str, levels, distance: float, num_ter
     return c
 
 
+def episode_seconds(train_config, distance: float) -> float:
+    """s, a test episode to a target `distance` m away: the longest training episode, longer in
+    proportion for targets beyond the farthest trained one."""
+    task = train_config.env.task
+    return float(task.episode_length[1]) * max(1.0, distance / float(task.target_distance[1]))
+
+
 _ENVS: dict[str, Any] = {}  # env name and config (JSON) -> the env built from them
-_EPISODES: dict[tuple, Callable] = {}  # (env, act) -> the jitted `episodes` of `_first_episodes`
+# (env, act, retargeted) -> the jitted `episodes` of `_first_episodes`
+_EPISODES: dict[tuple, Callable] = {}
 compilations = 0  # how many times `_first_episodes` has traced its episodes (tests read it)
 
 
@@ -173,31 +182,44 @@ def eval_env(env_name: str, env_config):
     return _ENVS[key]
 
 
-def _first_episodes(env, actor: Actor, keys, bands, force=None):
+def _first_episodes(env, actor: Actor, keys, bands, force=None, targets=None):
     """[n] success and [n] fall of each robot's first episode on tile band `bands` [n].
 
     `force(state) -> [n, 3]`, if given, is the push (N, world frame) on each robot's feet during
-    the step to come (`NavigationEnv.push_feet`). Without one, the compiled episodes are kept per
-    env and `actor.act`, for the next actor of the same network sizes."""
+    the step to come (`NavigationEnv.push_feet`). `targets`, if given, is ([n] distance m,
+    [n] episode length s): each robot's target moves along its direction to its own distance, and
+    its episode lasts its own length (`NavigationEnv.retarget` at the start), so that one env and
+    one compile serve a sweep over distances. Without a force, the compiled episodes are kept per
+    env, `actor.act` and whether targets are given, for the next actor of the same network sizes
+    and the next sweep."""
+    retargeted = targets is not None
     if force is not None:
-        episodes = _episodes(env, actor.act, force)
+        episodes = _episodes(env, actor.act, force, retargeted)
     else:
-        if (id(env), actor.act) not in _EPISODES:
-            _EPISODES[id(env), actor.act] = _episodes(env, actor.act, None)
-        episodes = _EPISODES[id(env), actor.act]
-    success, fell, finished = jax.device_get(episodes(actor.params, keys, bands))
+        key = (id(env), actor.act, retargeted)
+        if key not in _EPISODES:
+            _EPISODES[key] = _episodes(env, actor.act, None, retargeted)
+        episodes = _EPISODES[key]
+    success, fell, finished = jax.device_get(episodes(actor.params, keys, bands, *(targets or ())))
     if not finished.all():
         raise RuntimeError("some episodes did not end within the episode length")
     return success, fell
 
 
-def _episodes(env, act, force):
-    """The jitted (actor params, keys [n], bands [n]) -> ([n] success, [n] fall, [n] ended)."""
+def _episodes(env, act, force, retargeted: bool):
+    """The jitted (actor params, keys [n], bands [n][, distances [n], lengths [n]]) -> ([n]
+    success, [n] fall, [n] ended)."""
     @jax.jit
-    def episodes(params, keys, bands):
+    def episodes(params, keys, bands, *targets):
         global compilations
         compilations += 1
         state = jax.vmap(env.reset_on_band)(keys, bands)
+        if retargeted:
+            distance, length = targets
+            spawn = state.pipeline_state.qpos[:, :2]
+            stretch = distance / state.info["start_distance"]
+            target = spawn + (state.info["target_pos"] - spawn) * stretch[:, None]
+            state = jax.vmap(env.retarget)(state, target, state.info["target_heading"], length)
 
         def one_step(carry, _):
             state, success, fell, finished = carry
@@ -231,6 +253,26 @@ def success_rates(actor: Actor, train_config, terrain: str, levels, distance: fl
     success, _ = _first_episodes(env, actor, keys, bands)
     rates = success.reshape(len(levels), trials).mean(axis=1)
     return {int(level): float(rate) for level, rate in zip(levels, rates)}
+
+
+def success_by_distance(actor: Actor, train_config, terrain: str, level: int, distances,
+                        trials: int, num_terrains: int, seed: int = 0) -> dict[float, float]:
+    """Success rate per target distance on `level`, the paper's Fig. 8: `trials` robots per
+    distance, one episode each. All of them run on one test env, set up for the farthest
+    distance (its tile size, the scan's length); each robot's target is moved along its direction
+    to its own distance, and its episode lasts `episode_seconds` of that distance."""
+    distances = [float(d) for d in distances]
+    env = eval_env(train_config.env_name,
+                   eval_env_config(train_config, terrain, [level], max(distances), num_terrains))
+    per_robot = jnp.repeat(jnp.asarray(distances, jnp.float32), trials)
+    lengths = jnp.repeat(jnp.asarray([episode_seconds(train_config, d) for d in distances],
+                                     jnp.float32), trials)
+    # The same spawns, directions and terrains at every distance, as each distance's own test had.
+    keys = jnp.tile(jax.random.split(jax.random.PRNGKey(seed), trials), (len(distances), 1))
+    success, _ = _first_episodes(env, actor, keys, jnp.zeros(per_robot.shape[0], jnp.int32),
+                                 targets=(per_robot, lengths))
+    rates = success.reshape(len(distances), trials).mean(axis=1)
+    return {d: float(rate) for d, rate in zip(distances, rates)}
 
 
 def push_recovery(actor: Actor, train_config, terrain: str, level: int, distance: float, forces,
@@ -492,6 +534,15 @@ def main(argv=None):
     if args.variants != "proposed" and not args.transfer:
         parser.error("--variants sets up the --transfer tests; the other tests use each "
                      "checkpoint's own config")
+    distances = []
+    if args.distances:
+        try:
+            distances = [float(d) for d in args.distances.split(",")]
+        except ValueError:
+            pass
+        if not distances or min(distances) < 0:
+            parser.error("--distances must be comma-separated distances of 0 m or more, "
+                         f"got {args.distances!r}")
     if args.distance is None:
         args.distance = TRANSFER_DISTANCE if args.transfer else DISTANCE
     args.out.mkdir(parents=True, exist_ok=True)
@@ -556,15 +607,15 @@ def main(argv=None):
             parser.error("--ckpt is required")
         actors = _distinct_labels([load_actor(d) for d in args.ckpt])
         if args.distances:
-            xs = [float(d) for d in args.distances.split(",")]
+            xs = distances
             axis, xlabel = "distance", "distance (m)"
             title = f"{args.terrain}, level {args.level}"
             stem = args.name or f"success_vs_distance_{args.terrain}_level{args.level}"
 
             def curve_of(actor):
-                return {str(d): success_rates(actor, actor.config, args.terrain, [args.level], d,
-                                              args.trials, args.terrains, args.seed)[args.level]
-                        for d in xs}
+                return {str(d): v for d, v in success_by_distance(
+                    actor, actor.config, args.terrain, args.level, xs, args.trials,
+                    args.terrains, args.seed).items()}
         else:
             xs, axis, xlabel = _parse_levels(args.levels), "level", "level"
             title = f"{args.terrain}, {args.distance:g} m"

@@ -51,13 +51,18 @@ def test_evaluate_and_render_a_tiny_checkpoint(untrained_generalist, tmp_path):
     first, second = result["success_by_level"].values()
     assert list(result["success_by_level"]) == [generalist.name, f"{generalist.name}-2"]
     assert first == second == {"0": first["0"], "9": first["9"]}
-    # Success vs distance on one level (the paper's Fig. 8): one key per distance, its own plot.
+    # Success vs distance on one level (the paper's Fig. 8): one key per distance, its own plot,
+    # one compile for the sweep. The untrained policy stands where it spawned: every target at 0 m
+    # is reached, none at 1 m.
+    with pytest.raises(SystemExit, match="2"):
+        evaluate.main(["--ckpt", str(generalist / "checkpoints"), "--distances", "1,-1"])
+    compiled = evaluate.compilations
     result = evaluate.main(["--ckpt", str(generalist / "checkpoints"), "--level", "0",
-                            "--distances", "0.5,1", "--trials", "4", "--terrains", "1",
+                            "--distances", "0,1", "--trials", "4", "--terrains", "1",
                             "--out", str(tmp_path)])
-    assert list(result["success_by_distance"]) == ["0.5", "1.0"]
-    assert all(0.0 <= v <= 1.0 for v in result["success_by_distance"].values())
-    assert result["settings"]["distances"] == "0.5,1"
+    assert evaluate.compilations - compiled == 1
+    assert result["success_by_distance"] == {"0.0": 1.0, "1.0": 0.0}
+    assert result["settings"]["distances"] == "0,1"
     assert (tmp_path / "success_vs_distance_stones_everywhere_level0.png").stat().st_size > 5000
     # The transfer matrix: every policy on each terrain's own test (its tiny config's, for short
     # episodes here), one compile per terrain.
