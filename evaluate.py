@@ -168,8 +168,7 @@ def episode_seconds(train_config, distance: float) -> float:
 
 
 _ENVS: dict[str, Any] = {}  # env name and config (JSON) -> the env built from them
-# (env, act, retargeted) -> the jitted `episodes` of `_first_episodes`
-_EPISODES: dict[tuple, Callable] = {}
+_EPISODES: dict[tuple, Callable] = {}  # (env, act) -> the jitted `episodes` of `_first_episodes`
 compilations = 0  # how many times `_first_episodes` has traced its episodes (tests read it)
 
 
@@ -182,49 +181,63 @@ def eval_env(env_name: str, env_config):
     return _ENVS[key]
 
 
-def _first_episodes(env, actor: Actor, keys, bands, force=None, targets=None):
+def _first_episodes(env, actor: Actor, keys, bands, distance=None, length=None, push=None):
     """[n] success and [n] fall of each robot's first episode on tile band `bands` [n].
 
-    `force(state) -> [n, 3]`, if given, is the push (N, world frame) on each robot's feet during
-    the step to come (`NavigationEnv.push_feet`). `targets`, if given, is ([n] distance m,
-    [n] episode length s): each robot's target moves along its direction to its own distance, and
-    its episode lasts its own length (`NavigationEnv.retarget` at the start), so that one env and
-    one compile serve a sweep over distances. Without a force, the compiled episodes are kept per
-    env, `actor.act` and whether targets are given, for the next actor of the same network sizes
-    and the next sweep."""
-    retargeted = targets is not None
-    if force is not None:
-        episodes = _episodes(env, actor.act, force, retargeted)
-    else:
-        key = (id(env), actor.act, retargeted)
-        if key not in _EPISODES:
-            _EPISODES[key] = _episodes(env, actor.act, None, retargeted)
-        episodes = _EPISODES[key]
-    success, fell, finished = jax.device_get(episodes(actor.params, keys, bands, *(targets or ())))
+    On an env with targets, `distance` [n] m and `length` [n] s (the env's own by default) move
+    each robot's target along the direction the env drew to its own distance and set its
+    episode's length (`NavigationEnv.retarget` at the start), so that one env serves a sweep over
+    distances. `push` = (start [n] s, end [n] s, force [n, 3] N, world frame), if given, acts on
+    each robot's feet from start to end (`NavigationEnv.push_feet`; none by default). The
+    compiled episodes are kept per env and `actor.act`: every test on one env, pushed or not, at
+    any distances, and the next actor of the same network sizes share one compile."""
+    n, task = keys.shape[0], env.config.task
+    targets = ()
+    if has_targets(env):
+        # float32, not weak-typed: the same trace as a sweep's arrays.
+        targets = (jnp.full(n, task.target_distance[1], jnp.float32) if distance is None
+                   else distance,
+                   jnp.full(n, task.episode_length[1], jnp.float32) if length is None else length)
+    elif distance is not None or length is not None:
+        raise ValueError(f"{type(env).__name__} has no targets to move")
+    if push is None:
+        push = (jnp.zeros(n), jnp.zeros(n), jnp.zeros((n, 3)))
+    if (id(env), actor.act) not in _EPISODES:
+        _EPISODES[id(env), actor.act] = _episodes(env, actor.act)
+    success, fell, finished = jax.device_get(
+        _EPISODES[id(env), actor.act](actor.params, keys, bands, push, *targets))
     if not finished.all():
         raise RuntimeError("some episodes did not end within the episode length")
     return success, fell
 
 
-def _episodes(env, act, force, retargeted: bool):
-    """The jitted (actor params, keys [n], bands [n][, distances [n], lengths [n]]) -> ([n]
-    success, [n] fall, [n] ended)."""
+def has_targets(env) -> bool:
+    """Whether `env`'s tasks are targets (a position and heading it observes), which
+    `NavigationEnv.retarget` moves; a velocity command's env has none."""
+    return any(name == "target_pos" for name, _ in env.layout)
+
+
+def _episodes(env, act):
+    """The jitted (actor params, keys [n], bands [n], push[, distance [n], length [n]]) -> ([n]
+    success, [n] fall, [n] ended), the arguments as in `_first_episodes`."""
     @jax.jit
-    def episodes(params, keys, bands, *targets):
+    def episodes(params, keys, bands, push, *targets):
         global compilations
         compilations += 1
         state = jax.vmap(env.reset_on_band)(keys, bands)
-        if retargeted:
+        if targets:
             distance, length = targets
             spawn = state.pipeline_state.qpos[:, :2]
             stretch = distance / state.info["start_distance"]
             target = spawn + (state.info["target_pos"] - spawn) * stretch[:, None]
             state = jax.vmap(env.retarget)(state, target, state.info["target_heading"], length)
+        push_start, push_end, push_force = push
 
         def one_step(carry, _):
             state, success, fell, finished = carry
-            if force is not None:
-                state = jax.vmap(env.push_feet)(state, force(state))
+            now = state.info["step"] * env.dt
+            pushed = (now >= push_start) & (now < push_end)
+            state = jax.vmap(env.push_feet)(state, jnp.where(pushed[:, None], push_force, 0.0))
             state = jax.vmap(env.step)(state, act(params, state.obs))
             ended = state.done.astype(bool) & ~finished
             success = jnp.where(ended, state.metrics["success"], success)
@@ -260,17 +273,21 @@ def success_by_distance(actor: Actor, train_config, terrain: str, level: int, di
     """Success rate per target distance on `level`, the paper's Fig. 8: `trials` robots per
     distance, one episode each. All of them run on one test env, set up for the farthest
     distance (its tile size, the scan's length); each robot's target is moved along its direction
-    to its own distance, and its episode lasts `episode_seconds` of that distance."""
+    to its own distance, and its episode lasts `episode_seconds` of that distance. A velocity
+    policy's goal is a distance walked, set in its env's config: one env per distance there."""
     distances = [float(d) for d in distances]
     env = eval_env(train_config.env_name,
                    eval_env_config(train_config, terrain, [level], max(distances), num_terrains))
+    if not has_targets(env):
+        return {d: success_rates(actor, train_config, terrain, [level], d, trials, num_terrains,
+                                 seed)[level] for d in distances}
     per_robot = jnp.repeat(jnp.asarray(distances, jnp.float32), trials)
     lengths = jnp.repeat(jnp.asarray([episode_seconds(train_config, d) for d in distances],
                                      jnp.float32), trials)
     # The same spawns, directions and terrains at every distance, as each distance's own test had.
     keys = jnp.tile(jax.random.split(jax.random.PRNGKey(seed), trials), (len(distances), 1))
     success, _ = _first_episodes(env, actor, keys, jnp.zeros(per_robot.shape[0], jnp.int32),
-                                 targets=(per_robot, lengths))
+                                 per_robot, lengths)
     rates = success.reshape(len(distances), trials).mean(axis=1)
     return {d: float(rate) for d, rate in zip(distances, rates)}
 
@@ -284,8 +301,8 @@ def push_recovery(actor: Actor, train_config, terrain: str, level: int, distance
     the first half of its episode (`PUSH_ONSET`), the same horizontal force of `forces[i]` N in a
     random direction acts on each of its four feet for `duration` s. `trials` robots per force,
     the same terrains, spawns and push directions for every force."""
-    env = envs.make(train_config.env_name,
-                    eval_env_config(train_config, terrain, [level], distance, num_terrains))
+    env = eval_env(train_config.env_name,
+                   eval_env_config(train_config, terrain, [level], distance, num_terrains))
     forces = jnp.asarray(forces, jnp.float32)
     key = jax.random.PRNGKey(seed)
     episode_keys, angle_key, onset_key = jax.random.split(key, 3)
@@ -294,15 +311,10 @@ def push_recovery(actor: Actor, train_config, terrain: str, level: int, distance
     length = float(env.config.task.episode_length[1])
     onset = jnp.tile(jax.random.uniform(onset_key, (trials,), minval=PUSH_ONSET[0] * length,
                                         maxval=PUSH_ONSET[1] * length), forces.shape[0])
-    magnitude = jnp.repeat(forces, trials)
     direction = jnp.stack([jnp.cos(angle), jnp.sin(angle), jnp.zeros_like(angle)], axis=-1)
-
-    def force(state):
-        now = state.info["step"] * env.dt
-        on = (now >= onset) & (now < onset + duration)
-        return jnp.where(on[:, None], magnitude[:, None] * direction, 0.0)
-
-    success, fell = _first_episodes(env, actor, keys, jnp.zeros(keys.shape[0], jnp.int32), force)
+    push = (onset, onset + duration, jnp.repeat(forces, trials)[:, None] * direction)
+    success, fell = _first_episodes(env, actor, keys, jnp.zeros(keys.shape[0], jnp.int32),
+                                    push=push)
     success = success.reshape(-1, trials).mean(axis=1)
     fell = fell.reshape(-1, trials).mean(axis=1)
     return {"success_by_force": {f"{f:g}": float(v) for f, v in zip(forces.tolist(), success)},

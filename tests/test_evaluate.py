@@ -88,10 +88,15 @@ def test_evaluate_and_render_a_tiny_checkpoint(untrained_generalist, tmp_path):
     summary = result["waypoints"]
     assert all(0.0 <= summary[k] <= 1.0 for k in ("waypoints_reached", "courses_completed", "fell"))
     assert (tmp_path / "waypoints_stones_everywhere_level0.png").stat().st_size > 5000
+    # Pushes on the distance sweep's env (level 0, 1 m, one tile) and as many robots: its compile
+    # serves them too. Unpushed, the standing policy stays up; 1000 N on each foot topples it.
+    compiled = evaluate.compilations
     result = evaluate.main(["--ckpt", str(generalist / "checkpoints"), "--push", "--level", "0",
-                            "--distance", "1.0", "--forces", "0,300", "--trials", "4",
+                            "--distance", "1.0", "--forces", "0,1000", "--trials", "4",
                             "--terrains", "1", "--out", str(tmp_path)])
-    assert set(result["success_by_force"]) == set(result["fell_by_force"]) == {"0", "300"}
+    assert evaluate.compilations == compiled
+    assert set(result["success_by_force"]) == {"0", "1000"}
+    assert result["fell_by_force"] == {"0": 0.0, "1000": 1.0}
     assert (tmp_path / "push_recovery_stones_everywhere_level0.png").stat().st_size > 5000
     # Rendering runs as its own process, as a user runs it.
     out = tmp_path / "clip.gif"
