@@ -228,7 +228,8 @@ def _episodes(env, act):
         if targets:
             distance, length = targets
             spawn = state.pipeline_state.qpos[:, :2]
-            stretch = distance / state.info["start_distance"]
+            # A test env at 0 m draws no direction (start distance 0): its targets stay put.
+            stretch = distance / jnp.maximum(state.info["start_distance"], 1e-6)
             target = spawn + (state.info["target_pos"] - spawn) * stretch[:, None]
             state = jax.vmap(env.retarget)(state, target, state.info["target_heading"], length)
         push_start, push_end, push_force = push

@@ -64,6 +64,12 @@ def test_evaluate_and_render_a_tiny_checkpoint(untrained_generalist, tmp_path):
     assert result["success_by_distance"] == {"0.0": 1.0, "1.0": 0.0}
     assert result["settings"]["distances"] == "0,1"
     assert (tmp_path / "success_vs_distance_stones_everywhere_level0.png").stat().st_size > 5000
+    # A test at 0 m draws no direction to move the targets along: they stay at the spawn, and
+    # the standing policy reaches every one, as at the sweep's 0 m.
+    result = evaluate.main(["--ckpt", str(generalist / "checkpoints"), "--levels", "0",
+                            "--distance", "0", "--trials", "4", "--terrains", "1",
+                            "--out", str(tmp_path)])
+    assert result["success_by_level"] == {"0": 1.0}
     # The transfer matrix: every policy on each terrain's own test (its tiny config's, for short
     # episodes here), one compile per terrain.
     with pytest.raises(SystemExit):  # the variants set up the transfer tests only
