@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Here (not on the GPU machine): downloads into .whl/ the wheels the GPU machine lacks, for its
-# Python 3.12 (device README: "a Python package missing there can travel as wheels"); ~34 MB.
+# Python 3.12 (device README: "a Python package missing there can travel as wheels"), then drops
+# from MuJoCo's and MJX's wheels what the machine never loads (scripts/slim_wheels.py): 35 MB -> 13 MB
+# of the 64 MiB a call carries.
 # The GPU machine has jax, flax, optax, orbax, numpy, scipy, etils, absl, protobuf and pyyaml;
 # these are the rest of requirements.txt's imports, at requirements.txt's versions. A fresh
 # checkout lacks .whl/ (it is git-ignored): run this once, then carry ".whl" in each device call
@@ -14,4 +16,5 @@ python3 -m pip download -q --no-deps --only-binary=:all: --python-version 3.12 -
   --platform manylinux2014_x86_64 --platform manylinux1_x86_64 -d .whl \
   "$(pin mujoco)" "$(pin mujoco-mjx)" "$(pin brax)" "$(pin ml-collections)" "$(pin tensorboardX)" \
   trimesh jaxopt
+python3 scripts/slim_wheels.py .whl/mujoco-*.whl .whl/mujoco_mjx-*.whl
 ls -1 .whl && du -sh .whl
