@@ -490,6 +490,36 @@ def test_the_table_weights_episode_metrics_by_the_episodes_that_ended():
     assert first["level-0 success"] == "-" and second["level-0 success"] == "0.500"
 
 
+def test_window_stats_sum_over_the_episodes_not_the_iterations(tmp_path):
+    import math
+
+    window_stats = load_script("window_stats")
+
+    def record(iteration, episodes, success, level_episodes, level_success):
+        keys = {f"episode/{k}": 0.0 for k in window_stats.EPISODE_KEYS}
+        levels = {f"level/{k}": [0.0, 0.0] for k in window_stats.LEVEL_KEYS}
+        return {**keys, **levels, "iteration": iteration, "episodes": episodes,
+                "episode/success": success, "level/episodes": level_episodes,
+                "level/success": level_success, "level/histogram": [0.5, 0.5]}
+
+    metrics = tmp_path / "metrics.jsonl"
+    metrics.write_text("\n".join(json.dumps(r) for r in (
+        record(1, 10.0, 1.0, [10.0, 0.0], [1.0, float("nan")]),  # before the window
+        record(2, 3.0, 1.0, [1.0, 2.0], [1.0, 1.0]),
+        record(3, 1.0, 0.0, [0.0, 1.0], [float("nan"), 0.0]))))
+    rows = window_stats.window_rows(metrics, 2, 3)
+    summary = window_stats.overall(rows)
+    assert (summary["episodes"], summary["successes"]) == (4, 3)
+    assert summary["success"] == pytest.approx(0.75)
+    assert summary["success_se"] == pytest.approx(math.sqrt(0.75 * 0.25 / 4))
+    levels = window_stats.per_level(rows)
+    assert levels["episodes"] == [1, 3] and levels["success"] == [1.0, pytest.approx(0.667)]
+    with pytest.raises(SystemExit, match="no iterations in 5-9"):
+        window_stats.window_rows(metrics, 5, 9)
+    with pytest.raises(SystemExit, match="no metrics file"):
+        window_stats.window_rows(tmp_path / "missing", 2, 3)
+
+
 def test_the_curiosity_noise_split_tells_the_states_spread_from_the_draws():
     import numpy as np
 
