@@ -13,6 +13,9 @@
 # run_specialist.py --init (its iteration counter starts at 0; a predictor of other
 # rnd.predictor_hidden_sizes starts fresh); a later `start` on the same arm resumes its workdir.
 # CONFIG (optional): configs/se.py by default (configs/se.py:tiny for a CPU check).
+# A generalist and a specialist side by side: two `start` calls, e.g.
+#   RESUME=checkpoints/generalist ARM_MEM_FRACTION=0.45 bash scripts/device_arms.sh start 25 gen ""
+#   INIT=checkpoints/generalist CONFIG=configs/bb.py ARM_MEM_FRACTION=0.45 bash scripts/device_arms.sh start 25 bb ""
 set -uo pipefail
 mode=$1 budget=$2
 shift 2
@@ -27,8 +30,9 @@ fi
 case $mode in
   start)
     (( $# >= 2 && $# % 2 == 0 )) || { echo "start MINUTES NAME OVERRIDES [...]" >&2; exit 2; }
-    # Each process gets its share of the GPU's memory instead of JAX's default 75 %.
-    export XLA_PYTHON_CLIENT_MEM_FRACTION=$(python3 -c "print(round(0.9 / $(( $# / 2 )), 2))")
+    # Each process gets its share of the GPU's memory instead of JAX's default 75 %; ARM_MEM_FRACTION
+    # sets it for arms started by several `start` calls (e.g. 0.45 for two of one arm each).
+    export XLA_PYTHON_CLIENT_MEM_FRACTION=${ARM_MEM_FRACTION:-$(python3 -c "print(round(0.9 / $(( $# / 2 )), 2))")}
     while (( $# >= 2 )); do
       name=$1 overrides=$2
       shift 2
