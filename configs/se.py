@@ -6,14 +6,21 @@ Variants (`configs/se.py:VARIANT[,VARIANT]`): `no_curriculum`, `no_curiosity`, `
 
 from configs import common
 
+# An iteration count no run reaches (the env compares it with an int32 counter).
+WHOLE_RUN = 2**31 - 1
+
 
 def generalist_settings(config):
     """Where the generalist departs from the paper's tables or from legged_gym's PPO defaults (the
     paper gives neither the discount nor the entropy bonus), each for a measured reason:
 
-      - "Move in Direction" for the first 1000 iterations, not 150: ended at 150, the robots stop
-        closing in on their targets (remaining-distance ratio 0.88 -> 0.92 over 75 iterations),
-        kept on they keep closing in (0.79 -> 0.64); results/mid_duration_cpu.md.
+      - "Move in Direction" for the whole run, not the first 150 iterations: ended at 150, the
+        robots stop closing in on their targets (remaining-distance ratio 0.88 -> 0.92 over 75
+        iterations; kept on, 0.79 -> 0.64; results/mid_duration_cpu.md). Ended at 1000, success
+        fell at once (4.7 % -> 3.3 %, results/scratch_h100.md); resumed side by side at 4096
+        robots for ~490 iterations, the arm with it on succeeded 1.8-3.5x as often on each of
+        levels 0-5 and climbed to mean level 6.4; the arm without it was demoted to 1.8
+        (results/mid_arms_h100.md).
       - discount 0.995, not 0.99: "Position Tracking" pays only in the last 2 s of a 5-7 s episode;
         from the same checkpoint 0.995 doubled the success rate after ~250 iterations on flat
         ground (11.8 % vs 5.9 %); results/discount_cpu.md.
@@ -28,7 +35,7 @@ def generalist_settings(config):
     step (50 times the paper's weight as rsl_rl applies it, x dt) are env and PPO defaults, with
     their reasons there (envs/rewards.py, results/ab1_h200.md, Trainer.intrinsic_reward).
     """
-    config.env.rewards.move_in_direction.iterations = 1000
+    config.env.rewards.move_in_direction.iterations = WHOLE_RUN
     config.rnd.pays_after_arrival = False
     return common.generalist_ppo(config)
 

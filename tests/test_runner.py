@@ -82,7 +82,7 @@ def test_the_generalist_config_holds_its_measured_departures_in_every_variant():
     table = envs.default_config("navigation").rewards
     for variants in ("proposed", "no_curiosity,no_augmentation"):
         config = se.get_config(variants)
-        assert config.env.rewards.move_in_direction.iterations == 1000
+        assert config.env.rewards.move_in_direction.iterations == se.WHOLE_RUN
         assert config.ppo.discount == 0.995 and config.ppo.entropy_coef == 0.0
         assert config.rnd.pays_after_arrival is False
     assert table.move_in_direction.iterations == 150  # the paper's, kept for the specialists
