@@ -78,6 +78,13 @@ WAYPOINT_HEADING_TOLERANCE = 0.5  # rad: a segment ends early once this close to
 def load_training(ckpt_dir: str):
     """(training config, trainer, training state) of a run's latest checkpoint; the trainer has
     the networks but no env (it cannot train)."""
+    config, trainer, restored, _, _ = load_checkpoint(ckpt_dir)
+    return config, trainer, restored["training"]
+
+
+def load_checkpoint(ckpt_dir: str):
+    """(training config, trainer, {"training", "curriculum"}, step, meta) of a run's latest
+    checkpoint, everything it saved; the trainer has the networks but no env."""
     step, meta = checkpoint.read_meta(ckpt_dir)
     # The saved values over today's defaults: settings added since the run take their defaults.
     config = common.base_config(meta["config"]["env_name"])
@@ -94,7 +101,7 @@ def load_training(ckpt_dir: str):
     trainer = Trainer(spec, config)
     template = runner.checkpoint_template(trainer.init(jax.random.PRNGKey(0)), meta)
     _, restored, _ = checkpoint.restore(ckpt_dir, template, step)
-    return config, trainer, restored["training"]
+    return config, trainer, restored, step, meta
 
 
 def load_policy(ckpt_dir: str, deterministic: bool = True):

@@ -150,6 +150,10 @@ def env_steps_of(meta: dict, ckpt_dir: str) -> int:
     return int(meta["env_steps"])
 
 
+# Said when a run starts from a step that scripts/slim_checkpoint.py shipped without its moments.
+_OPTIMIZER_RESET = "; its Adam moments were reset when it was shipped (scripts/slim_checkpoint.py)"
+
+
 def checkpoint_template(state, meta: dict) -> dict:
     """The structure a run saves, {"training", "curriculum"}, sized by the saved run's `meta`.
 
@@ -204,7 +208,8 @@ def run(config: config_dict.ConfigDict, workdir: str | pathlib.Path, init: str |
         env_state = _start_envs(trainer, env_key, saved["band"], saved["random_baseline"])
         rng = jax.random.fold_in(rng, int(state.iteration))
         log(f"resumed {ckpt_dir} at iteration {int(state.iteration)} "
-            f"({env_steps / 1e6:.2f}M env-steps)")
+            f"({env_steps / 1e6:.2f}M env-steps)" + _OPTIMIZER_RESET * bool(
+                saved_meta.get("optimizer_reset")))
     else:
         if init is not None:
             state, init_step, fresh = initial_state_from(init, trainer, state, meta)
@@ -212,7 +217,8 @@ def run(config: config_dict.ConfigDict, workdir: str | pathlib.Path, init: str |
             log(f"initialised actor, critic, normalizer, RND and optimizer from {init} "
                 f"(iteration {init_step}, learning rate {float(state.learning_rate):.1e})"
                 + (f"; a fresh RND predictor {tuple(fresh[1])} (the checkpoint's is "
-                   f"{tuple(fresh[0])})" if fresh else ""))
+                   f"{tuple(fresh[0])})" if fresh else "")
+                + _OPTIMIZER_RESET * bool(checkpoint.read_meta(init)[1].get("optimizer_reset")))
         baseline = None
         if config.env.curriculum.mode == "relaxed":
             start = time.time()

@@ -151,6 +151,33 @@ def test_a_specialist_keeps_the_generalists_optimizer_and_adaptive_learning_rate
     assert float(fixed.learning_rate) == pytest.approx(config.ppo.learning_rate)
 
 
+def test_a_slim_checkpoint_keeps_all_but_the_adam_moments_and_overwrites_nothing(
+        tiny_generalist, tmp_path):
+    generalist, _ = tiny_generalist
+    ckpt, slim_dir = str(generalist / "checkpoints"), str(tmp_path / "slim")
+    slim_checkpoint = load_script("slim_checkpoint")
+    step = slim_checkpoint.slim(ckpt, slim_dir)
+    saved_step, saved_meta = checkpoint.read_meta(ckpt)
+    assert step == saved_step and checkpoint.read_meta(slim_dir) == (step, dict(
+        saved_meta, optimizer_reset=True))
+    config = se.get_config("tiny")
+    env = envs.make(config.env_name, config.env)
+    trainer = runner.Trainer(env, config)
+    template = runner.checkpoint_template(trainer.init(jax.random.PRNGKey(1)), saved_meta)
+    _, saved, _ = checkpoint.restore(ckpt, template, step)
+    _, slim, _ = checkpoint.restore(slim_dir, template, step)
+    equal = lambda a, b: all(jax.tree.leaves(jax.tree.map(lambda x, y: bool((x == y).all()), a, b)))
+    assert equal(slim["curriculum"], saved["curriculum"])
+    kept = lambda s: s.replace(optimizer_state=None)
+    assert equal(kept(slim["training"]), kept(saved["training"]))
+    moments = lambda s: [x for x in jax.tree.leaves(s.optimizer_state) if x.ndim > 0]
+    assert all(bool((x == 0).all()) for x in moments(slim["training"]))
+    assert not all(bool((x == 0).all()) for x in moments(saved["training"]))
+    assert int(slim["training"].optimizer_state[1].count) == 0
+    with pytest.raises(FileExistsError, match=f"already holds step {step}"):
+        slim_checkpoint.slim(ckpt, slim_dir)
+
+
 def test_a_finetune_may_start_a_predictor_of_another_size_and_keeps_the_rest(tiny_generalist):
     generalist, _ = tiny_generalist
     ckpt = str(generalist / "checkpoints")
