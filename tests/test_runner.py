@@ -21,6 +21,11 @@ from configs import bb, s2, sb, se
 from tests.conftest import ROOT, load_script
 
 
+def equal(a, b) -> bool:
+    """Whether two pytrees of arrays hold the same values, leaf by leaf."""
+    return all(jax.tree.leaves(jax.tree.map(lambda x, y: bool((x == y).all()), a, b)))
+
+
 @pytest.fixture(scope="module")
 def tiny_generalist(tmp_path_factory):
     workdir = tmp_path_factory.mktemp("generalist")
@@ -143,7 +148,6 @@ def test_a_specialist_keeps_the_generalists_optimizer_and_adaptive_learning_rate
     assert init_step == step and int(saved.iteration) == step and int(state.iteration) == 0
     assert float(state.learning_rate) == float(saved.learning_rate)
     assert float(state.learning_rate) != pytest.approx(config.ppo.learning_rate)
-    equal = lambda a, b: all(jax.tree.leaves(jax.tree.map(lambda x, y: bool((x == y).all()), a, b)))
     assert equal(state.optimizer_state, saved.optimizer_state)
     assert not equal(fresh.optimizer_state, saved.optimizer_state)  # the moments are not zeros
     config.ppo.schedule = "fixed"  # a fixed rate is the config's, whatever the generalist's was
@@ -166,7 +170,6 @@ def test_a_slim_checkpoint_keeps_all_but_the_adam_moments_and_overwrites_nothing
     template = runner.checkpoint_template(trainer.init(jax.random.PRNGKey(1)), saved_meta)
     _, saved, _ = checkpoint.restore(ckpt, template, step)
     _, slim, _ = checkpoint.restore(slim_dir, template, step)
-    equal = lambda a, b: all(jax.tree.leaves(jax.tree.map(lambda x, y: bool((x == y).all()), a, b)))
     assert equal(slim["curriculum"], saved["curriculum"])
     kept = lambda s: s.replace(optimizer_state=None)
     assert equal(kept(slim["training"]), kept(saved["training"]))
@@ -193,7 +196,6 @@ def test_a_finetune_may_start_a_predictor_of_another_size_and_keeps_the_rest(tin
     _, saved, _ = checkpoint.restore(ckpt, runner.checkpoint_template(
         template, checkpoint.read_meta(ckpt)[1]), step)
     saved = saved["training"]
-    equal = lambda a, b: all(jax.tree.leaves(jax.tree.map(lambda x, y: bool((x == y).all()), a, b)))
     assert equal(state.rnd_predictor_params, fresh.rnd_predictor_params)
     assert state.rnd_predictor_params["params"]["Dense_1"]["kernel"].shape == (24, 8)
     for kept in ("policy_params", "value_params", "rnd_target_params", "normalizer"):
