@@ -166,10 +166,18 @@ def dont_wait(x, c):
 
 
 def move_in_direction(x, c):
-    """cos of the angle between the base velocity and the direction to the target, first iterations."""
+    """cos of the angle between the base velocity and the direction to the target, for the first
+    `iterations`, farther than `radius` from the target (0: everywhere, the paper's).
+
+    The cosine does not depend on speed. So near the target a robot that creeps toward it and steps
+    away fast earns more than one that stands, which matters only when the term stays on (as
+    configs/se.py keeps it): the generalist 2292, trained so, ends only 20 % of its flat-ground
+    episodes at the target where 66 % got there (results/gen_bb_h200.md). `radius` (the success
+    radius, 0.5 m) keeps the term off where the robot should stand; not yet measured in training.
+    """
     planar = x.lin_vel[:2]
     cosine = jnp.dot(planar, x.to_target) / (jnp.linalg.norm(planar) + 1e-6)
-    return cosine * (x.iteration < c.iterations)
+    return cosine * (x.iteration < c.iterations) * (1.0 - position_mask(x, c.radius))
 
 
 def stand_still(x, c):
@@ -212,7 +220,7 @@ def default_config() -> config_dict.ConfigDict:
         torque_limit=dict(weight=-0.2, fraction=1.0),
         contact_force=dict(weight=-0.000025, threshold=700.0),
         dont_wait=dict(weight=-1.0, radius=1.0, speed=0.2, planar=True),  # see dont_wait()
-        move_in_direction=dict(weight=1.0, iterations=150),
+        move_in_direction=dict(weight=1.0, iterations=150, radius=0.0),  # see move_in_direction()
         stand_still=dict(weight=-1.0, radius=0.25, angle=0.5, duration=1.0, linear_factor=2.5,
                          angular_factor=1.0),
         aggressive_motion=dict(weight=0.0, speed=1.0),

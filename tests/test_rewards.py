@@ -100,6 +100,11 @@ def test_exploration_and_target_terms():
     # cos of the angle between (0.6, 0.8) and (1, 0) is 0.6; off after 150 iterations.
     assert _value("move_in_direction", _inputs()) == pytest.approx(DT * 0.6, rel=1e-5)
     assert _value("move_in_direction", _inputs(iteration=jnp.array(150))) == 0.0
+    gated = rewards.default_config()
+    gated.move_in_direction.radius = 0.6  # the robot is 0.5 m away: inside, no pay
+    assert _value("move_in_direction", _inputs(), gated) == 0.0
+    gated.move_in_direction.radius = 0.4
+    assert _value("move_in_direction", _inputs(), gated) == pytest.approx(DT * 0.6, rel=1e-5)
     at_target = _inputs(distance=jnp.array(0.1), heading_error=jnp.array(0.2))
     speed, turn = 1.0, float(np.linalg.norm([0.1, -0.2, 0.3]))
     assert _value("stand_still", at_target) == pytest.approx(-DT * (2.5 * speed + turn), rel=1e-5)
