@@ -75,9 +75,9 @@ def _scalars(metrics: dict) -> dict:
 
 
 def initial_state_from(init: str, trainer: Trainer, state, meta_expected: dict):
-    """(state, the checkpoint's step, fresh): the generalist's networks and optimizer in `state`,
-    whose counters start at 0; `fresh` is (checkpoint's, config's) predictor hidden sizes where a
-    fresh RND predictor was started (below), else None.
+    """(state, the checkpoint's step, fresh, the checkpoint's meta): the generalist's networks and
+    optimizer in `state`, whose counters start at 0; `fresh` is (checkpoint's, config's) predictor
+    hidden sizes where a fresh RND predictor was started (below), else None.
 
     Kept: policy, value, normalizer (the specialist starts from the generalist's behaviour and
     values, seen through the same normalization), both RND networks (the predictor already knows
@@ -111,7 +111,7 @@ def initial_state_from(init: str, trainer: Trainer, state, meta_expected: dict):
             s.optimizer_state, *_predictor_moments(state.optimizer_state))
     if trainer.config.ppo.schedule == "adaptive":
         kept["learning_rate"] = s.learning_rate
-    return state.replace(**kept), step, saved_predictor
+    return state.replace(**kept), step, saved_predictor, meta
 
 
 def _predictor_moments(optimizer_state):
@@ -150,8 +150,12 @@ def env_steps_of(meta: dict, ckpt_dir: str) -> int:
     return int(meta["env_steps"])
 
 
-# Said when a run starts from a step that scripts/slim_checkpoint.py shipped without its moments.
-_OPTIMIZER_RESET = "; its Adam moments were reset when it was shipped (scripts/slim_checkpoint.py)"
+def _optimizer_note(meta: dict) -> str:
+    """What the start-up log adds for a step that scripts/slim_checkpoint.py shipped without its
+    Adam moments (nothing for any other step)."""
+    if not meta.get("optimizer_reset"):
+        return ""
+    return "; its Adam moments were reset when it was shipped (scripts/slim_checkpoint.py)"
 
 
 def checkpoint_template(state, meta: dict) -> dict:
@@ -208,17 +212,16 @@ def run(config: config_dict.ConfigDict, workdir: str | pathlib.Path, init: str |
         env_state = _start_envs(trainer, env_key, saved["band"], saved["random_baseline"])
         rng = jax.random.fold_in(rng, int(state.iteration))
         log(f"resumed {ckpt_dir} at iteration {int(state.iteration)} "
-            f"({env_steps / 1e6:.2f}M env-steps)" + _OPTIMIZER_RESET * bool(
-                saved_meta.get("optimizer_reset")))
+            f"({env_steps / 1e6:.2f}M env-steps)" + _optimizer_note(saved_meta))
     else:
         if init is not None:
-            state, init_step, fresh = initial_state_from(init, trainer, state, meta)
+            state, init_step, fresh, init_meta = initial_state_from(init, trainer, state, meta)
             state = trainer.place(state)
             log(f"initialised actor, critic, normalizer, RND and optimizer from {init} "
                 f"(iteration {init_step}, learning rate {float(state.learning_rate):.1e})"
                 + (f"; a fresh RND predictor {tuple(fresh[1])} (the checkpoint's is "
                    f"{tuple(fresh[0])})" if fresh else "")
-                + _OPTIMIZER_RESET * bool(checkpoint.read_meta(init)[1].get("optimizer_reset")))
+                + _optimizer_note(init_meta))
         baseline = None
         if config.env.curriculum.mode == "relaxed":
             start = time.time()

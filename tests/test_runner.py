@@ -144,14 +144,14 @@ def test_a_specialist_keeps_the_generalists_optimizer_and_adaptive_learning_rate
     step, saved_meta = checkpoint.read_meta(ckpt)
     _, saved, _ = checkpoint.restore(ckpt, runner.checkpoint_template(fresh, saved_meta), step)
     saved = saved["training"]
-    state, init_step, _ = runner.initial_state_from(ckpt, trainer, fresh, meta)
+    state, init_step, _, _ = runner.initial_state_from(ckpt, trainer, fresh, meta)
     assert init_step == step and int(saved.iteration) == step and int(state.iteration) == 0
     assert float(state.learning_rate) == float(saved.learning_rate)
     assert float(state.learning_rate) != pytest.approx(config.ppo.learning_rate)
     assert equal(state.optimizer_state, saved.optimizer_state)
     assert not equal(fresh.optimizer_state, saved.optimizer_state)  # the moments are not zeros
     config.ppo.schedule = "fixed"  # a fixed rate is the config's, whatever the generalist's was
-    fixed, _, _ = runner.initial_state_from(ckpt, runner.Trainer(env, config), fresh, meta)
+    fixed, _, _, _ = runner.initial_state_from(ckpt, runner.Trainer(env, config), fresh, meta)
     assert float(fixed.learning_rate) == pytest.approx(config.ppo.learning_rate)
 
 
@@ -177,6 +177,8 @@ def test_a_slim_checkpoint_keeps_all_but_the_adam_moments_and_overwrites_nothing
     assert all(bool((x == 0).all()) for x in moments(slim["training"]))
     assert not all(bool((x == 0).all()) for x in moments(saved["training"]))
     assert int(slim["training"].optimizer_state[1].count) == 0
+    assert "Adam moments were reset" in runner._optimizer_note(checkpoint.read_meta(slim_dir)[1])
+    assert runner._optimizer_note(saved_meta) == ""
     with pytest.raises(FileExistsError, match=f"already holds step {step}"):
         slim_checkpoint.slim(ckpt, slim_dir)
 
@@ -190,7 +192,7 @@ def test_a_finetune_may_start_a_predictor_of_another_size_and_keeps_the_rest(tin
     trainer = runner.Trainer(env, config)
     meta = checkpoint.meta_of(config, env.observation_size, env.action_size)
     fresh = trainer.init(jax.random.PRNGKey(1))
-    state, step, new_sizes = runner.initial_state_from(ckpt, trainer, fresh, meta)
+    state, step, new_sizes, _ = runner.initial_state_from(ckpt, trainer, fresh, meta)
     assert new_sizes == ([16], [24, 8])
     template = runner.with_predictor(fresh, trainer.rnd.predictor, (16,), trainer.rnd.input_size)
     _, saved, _ = checkpoint.restore(ckpt, runner.checkpoint_template(
