@@ -488,7 +488,18 @@ def _plot(x, series: dict, xlabel: str, title: str, out: pathlib.Path):
     plt.close(fig)
 
 
-def _plot_matrix(matrix: dict, policies, terrain_names, distance: float, out: pathlib.Path):
+def transfer_cell(value: int, rates: dict[int, float]) -> str:
+    """A transfer-matrix cell's text: the value as "L/9", or "<0" with the level a policy
+    crossed most often below it (so that a matrix of policies short of 80 % still shows which
+    level each comes closest on; ties go to the lower level)."""
+    if value >= 0:
+        return f"{value}/9"
+    level = max(sorted(rates), key=lambda k: rates[k])
+    return f"<0\nbest L{level}: {rates[level]:.2f}"
+
+
+def _plot_matrix(matrix: dict, rates: dict, policies, terrain_names, distance: float,
+                 out: pathlib.Path):
     values = np.array([[matrix[p][t] for t in terrain_names] for p in policies], float)
     fig, ax = plt.subplots(figsize=(5.5, 4.2), layout="constrained")
     ax.imshow(values, cmap="viridis", vmin=-1, vmax=9)
@@ -499,9 +510,10 @@ def _plot_matrix(matrix: dict, policies, terrain_names, distance: float, out: pa
     for i in range(len(policies)):
         for j in range(len(terrain_names)):
             v = int(values[i, j])
-            ax.text(j, i, "<0" if v < 0 else f"{v}/9", ha="center", va="center",
-                    color="white" if v < 5 else "black")
-    ax.set_title(f"max level crossed for {distance:g} m with >= 80 % success", fontsize=9)
+            ax.text(j, i, transfer_cell(v, rates[policies[i]][terrain_names[j]]), ha="center",
+                    va="center", color="white" if v < 5 else "black", fontsize=8)
+    ax.set_title(f"max level crossed for {distance:g} m with >= 80 % success\n"
+                 "(<0: the level crossed most often, and how often)", fontsize=9)
     fig.savefig(out, dpi=120)
     plt.close(fig)
 
@@ -593,7 +605,7 @@ def main(argv=None):
                 print(f"{name} on {terrain}: {matrix[name][terrain]} ({r})", flush=True)
         stem = args.name or "transfer"
         result = {"transfer_matrix": matrix, "success_by_level": rates, "settings": settings}
-        _plot_matrix(matrix, [p[0] for p in pairs], list(tiles.TERRAIN_TYPES), args.distance,
+        _plot_matrix(matrix, rates, [p[0] for p in pairs], list(tiles.TERRAIN_TYPES), args.distance,
                      args.out / f"{stem}.png")
     elif args.waypoints or args.push:
         if not args.ckpt:

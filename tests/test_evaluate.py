@@ -121,6 +121,13 @@ def test_the_plot_names_a_run_s_checkpoints_folder_by_its_run():
     assert evaluate.policy_label("checkpoints/generalist") == "generalist"
 
 
+def test_a_transfer_cell_gives_the_value_or_the_level_crossed_most_often():
+    assert evaluate.transfer_cell(3, {0: 0.9, 1: 0.85, 2: 0.8, 3: 0.8, 4: 0.1}) == "3/9"
+    # Short of 80 % on level 0: the best level, the lower one on a tie.
+    assert evaluate.transfer_cell(-1, {0: 0.2, 1: 0.45, 2: 0.5, 3: 0.5}) == "<0\nbest L2: 0.50"
+    assert evaluate.transfer_cell(-1, {0: 0.0, 1: 0.0}) == "<0\nbest L0: 0.00"
+
+
 def test_target_markers_set_every_field_of_their_scene_slots():
     import mujoco
     import numpy as np
