@@ -489,9 +489,9 @@ def _plot(x, series: dict, xlabel: str, title: str, out: pathlib.Path):
 
 
 def transfer_cell(value: int, rates: dict[int, float]) -> str:
-    """A transfer-matrix cell's text: the value as "L/9", or "<0" with the level a policy
-    crossed most often below it (so that a matrix of policies short of 80 % still shows which
-    level each comes closest on; ties go to the lower level)."""
+    """A transfer-matrix cell's text from its value and success rate per level: "L/9", or "<0"
+    with the level crossed most often and that rate (the lower level on a tie), so that a matrix
+    of policies short of 80 % still shows where each comes closest."""
     if value >= 0:
         return f"{value}/9"
     level = max(sorted(rates), key=lambda k: rates[k])
@@ -605,8 +605,8 @@ def main(argv=None):
                 print(f"{name} on {terrain}: {matrix[name][terrain]} ({r})", flush=True)
         stem = args.name or "transfer"
         result = {"transfer_matrix": matrix, "success_by_level": rates, "settings": settings}
-        _plot_matrix(matrix, rates, [p[0] for p in pairs], list(tiles.TERRAIN_TYPES), args.distance,
-                     args.out / f"{stem}.png")
+        _plot_matrix(matrix, rates, [p[0] for p in pairs], list(tiles.TERRAIN_TYPES),
+                     args.distance, args.out / f"{stem}.png")
     elif args.waypoints or args.push:
         if not args.ckpt:
             parser.error("--waypoints and --push need --ckpt")
