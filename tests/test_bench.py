@@ -85,6 +85,19 @@ def test_the_profile_of_the_learning_step_lists_its_ops(tmp_path, capsys):
     assert all(seconds >= 0 for seconds in again["summed_seconds_by_kind"].values())
 
 
+def test_memory_check_reads_the_compiled_iteration_and_evaluation(tmp_path):
+    import json
+
+    memory_check = load_script("memory_check")
+    out = tmp_path / "memory.json"
+    result = memory_check.main(["--variants", "tiny", "--envs", "8", "--eval-robots", "4",
+                                "--out", str(out)])
+    assert json.loads(out.read_text()) == result
+    # An iteration holds every robot's rollout and the learning step's augmented batches; the
+    # evaluation's scan carries only the robots' states.
+    assert result["iteration"]["temp_gb"] > result["evaluation"]["temp_gb"] > 0
+
+
 def test_standing_check_refuses_a_cone_override_before_building_anything():
     standing_check = load_script("standing_check")
     with pytest.raises(ValueError, match="--cones"):
