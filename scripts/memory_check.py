@@ -51,7 +51,7 @@ def evaluation_memory(config, terrain: str, robots: int) -> dict:
         config, terrain, list(range(tiles.NUM_LEVELS)), evaluate.TRANSFER_DISTANCE, 10))
     trainer = Trainer(env, config)
     state = jax.eval_shape(trainer.init, jax.random.PRNGKey(0))
-    episodes = evaluate._episodes(env, lambda params, obs: trainer.act(params, obs))
+    episodes = evaluate._episodes(env, trainer.act)  # act(params, obs), as evaluate.Actor holds it
     keys = jax.eval_shape(lambda k: jax.random.split(k, robots), jax.random.PRNGKey(0))
     per_robot = jax.ShapeDtypeStruct((robots,), jnp.float32)
     push = (per_robot, per_robot, jax.ShapeDtypeStruct((robots, 3), jnp.float32))
