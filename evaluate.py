@@ -122,6 +122,7 @@ class Actor:
     act: Callable
     params: Any  # (observation normalizer, actor params)
     label: str
+    step: int = -1  # the checkpoint's training iteration, recorded in every result's settings
 
     def __call__(self, obs, rng=None):
         return self.act(self.params, obs)
@@ -132,12 +133,15 @@ _ACTS: dict[tuple, Callable] = {}  # network sizes -> the first such checkpoint'
 
 def load_actor(ckpt_dir: str) -> Actor:
     """The deterministic policy of a run's latest checkpoint, as an `Actor`."""
-    config, trainer, training = load_training(ckpt_dir)
+    config, trainer, restored, step, _ = load_checkpoint(ckpt_dir)
+    training = restored["training"]
     p = config.ppo
     sizes = (trainer.env.observation_size, trainer.env.action_size,
              tuple(p.policy_hidden_sizes), tuple(p.value_hidden_sizes), p.activation)
     act = _ACTS.setdefault(sizes, trainer.act)
-    return Actor(config, act, (training.normalizer, training.policy_params), policy_label(ckpt_dir))
+    label = policy_label(ckpt_dir)
+    print(f"{label}: iteration {step} of {ckpt_dir}", flush=True)
+    return Actor(config, act, (training.normalizer, training.policy_params), label, step)
 
 
 def add_readout_arguments(parser: argparse.ArgumentParser, *, robots: int, distance: float,
@@ -593,7 +597,10 @@ def main(argv=None):
         except ValueError as error:
             parser.error(str(error))
         actors = {name: load_actor(directory) for name, directory in pairs}
+        settings["checkpoint_steps"] = {name: actor.step for name, actor in actors.items()}
         matrix, rates = {name: {} for name in actors}, {name: {} for name in actors}
+        stem = args.name or "transfer"
+        result = {"transfer_matrix": matrix, "success_by_level": rates, "settings": settings}
         # Every policy meets the same test on a terrain, set up from the config trained on it
         # (its episode length, spawn yaw, randomization), and shares one compile there.
         for terrain, test_config in test_configs.items():
@@ -603,14 +610,15 @@ def main(argv=None):
                 rates[name][terrain] = r
                 matrix[name][terrain] = transfer_value(r)
                 print(f"{name} on {terrain}: {matrix[name][terrain]} ({r})", flush=True)
-        stem = args.name or "transfer"
-        result = {"transfer_matrix": matrix, "success_by_level": rates, "settings": settings}
+                # Written after every cell, so a run stopped by a time limit keeps what it did.
+                _write_result(args.out / f"{stem}.json", result, start, complete=False)
         _plot_matrix(matrix, rates, [p[0] for p in pairs], list(tiles.TERRAIN_TYPES),
                      args.distance, args.out / f"{stem}.png")
     elif args.waypoints or args.push:
         if not args.ckpt:
             parser.error("--waypoints and --push need --ckpt")
         actor = load_actor(args.ckpt[0])
+        settings["checkpoint_steps"] = {actor.label: actor.step}
         config = actor.config
         if args.waypoints:
             summary, _, trace, points, headings = follow_waypoints(
@@ -638,6 +646,7 @@ def main(argv=None):
         if not args.ckpt:
             parser.error("--ckpt is required")
         actors = _distinct_labels([load_actor(d) for d in args.ckpt])
+        settings["checkpoint_steps"] = {actor.label: actor.step for actor in actors}
         if args.distances:
             xs = distances
             axis, xlabel = "distance", "distance (m)"
@@ -668,10 +677,19 @@ def main(argv=None):
                   "settings": settings}
         _plot(xs, {label: list(c.values()) for label, c in curves.items()}, xlabel, title,
               args.out / f"{stem}.png")
-    result["settings"]["seconds"] = time.time() - start
-    (args.out / f"{stem}.json").write_text(json.dumps(result, indent=2))
+    _write_result(args.out / f"{stem}.json", result, start, complete=True)
     print(args.out / f"{stem}.json")
     return result
+
+
+def _write_result(path: pathlib.Path, result: dict, start: float, *, complete: bool) -> None:
+    """Writes `result` as JSON, its settings stamped with the seconds since `start` and whether
+    every test it set out to run is in it; through a temporary file, so a stop mid-write never
+    leaves a truncated file in place of the last complete one."""
+    result["settings"].update(seconds=time.time() - start, complete=complete)
+    partial = path.with_suffix(".json.tmp")
+    partial.write_text(json.dumps(result, indent=2))
+    partial.replace(path)
 
 
 if __name__ == "__main__":

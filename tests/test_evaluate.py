@@ -4,6 +4,7 @@ this file needs no compiled training step and runs beside test_runner.py on anot
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -40,6 +41,8 @@ def test_evaluate_and_render_a_tiny_checkpoint(untrained_generalist, tmp_path):
                             "--distance", "1.0", "--trials", "4", "--terrains", "2",
                             "--out", str(tmp_path)])
     assert set(result["success_by_level"]) == {"0", "9"}
+    assert result["settings"]["checkpoint_steps"] == {generalist.name: 0}
+    assert result["settings"]["complete"] is True
     assert all(0.0 <= v <= 1.0 for v in result["success_by_level"].values())
     assert (tmp_path / "success_vs_level_stones_everywhere_1m.png").stat().st_size > 5000
     # Several checkpoints of one run's test: one compile, one curve each, labels kept apart.
@@ -83,6 +86,7 @@ def test_evaluate_and_render_a_tiny_checkpoint(untrained_generalist, tmp_path):
                             "--out", str(tmp_path)])
     assert evaluate.compilations - compiled == len(tiles.TERRAIN_TYPES)
     assert (result["settings"]["distance"], result["settings"]["variants"]) == (1.0, "tiny")
+    assert result["settings"]["checkpoint_steps"] == {"a": 0, "b": 0}
     matrix = result["transfer_matrix"]
     assert list(matrix) == ["a", "b"] and matrix["a"] == matrix["b"]
     assert set(matrix["a"]) == set(tiles.TERRAIN_TYPES)
@@ -119,6 +123,31 @@ def test_the_plot_names_a_run_s_checkpoints_folder_by_its_run():
     assert evaluate.policy_label("/tmp/rnd50cpu/checkpoints") == "rnd50cpu"
     assert evaluate.policy_label("/tmp/rnd50cpu/checkpoints/") == "rnd50cpu"
     assert evaluate.policy_label("checkpoints/generalist") == "generalist"
+
+
+def test_a_stopped_transfer_matrix_keeps_the_cells_it_finished(untrained_generalist, tmp_path,
+                                                               monkeypatch):
+    """A time limit that stops the matrix midway leaves a JSON of the cells done so far, marked
+    incomplete (the test itself is faked: this checks the bookkeeping, not the episodes)."""
+    cells = []
+
+    def two_cells_then_stop(actor, test_config, terrain, levels, *unused):
+        if len(cells) == 2:
+            raise KeyboardInterrupt  # as `timeout` stops a run
+        cells.append(terrain)
+        return {level: 1.0 if level <= len(cells) else 0.0 for level in levels}
+
+    monkeypatch.setattr(evaluate, "success_rates", two_cells_then_stop)
+    ckpt = untrained_generalist / "checkpoints"
+    with pytest.raises(KeyboardInterrupt):
+        evaluate.main(["--transfer", "--ckpts", f"a={ckpt}", f"b={ckpt}", "--variants", "tiny",
+                       "--out", str(tmp_path), "--name", "stopped"])
+    saved = json.loads((tmp_path / "stopped.json").read_text())
+    first = tiles.TERRAIN_TYPES[0]
+    assert saved["transfer_matrix"] == {"a": {first: 1}, "b": {first: 2}}
+    assert saved["settings"]["complete"] is False
+    assert saved["settings"]["checkpoint_steps"] == {"a": 0, "b": 0}
+    assert not (tmp_path / "stopped.png").exists() and not (tmp_path / "stopped.json.tmp").exists()
 
 
 def test_a_transfer_cell_gives_the_value_or_the_level_crossed_most_often():
