@@ -505,8 +505,10 @@ def transfer_cell(value: int, rates: dict[int, float]) -> str:
 def _plot_matrix(matrix: dict, rates: dict, policies, terrain_names, distance: float,
                  out: pathlib.Path):
     values = np.array([[matrix[p][t] for t in terrain_names] for p in policies], float)
-    fig, ax = plt.subplots(figsize=(5.5, 4.2), layout="constrained")
-    ax.imshow(values, cmap="viridis", vmin=-1, vmax=9)
+    # Cells wide enough for a "<0" cell's two lines of text, however many terrains and policies.
+    fig, ax = plt.subplots(figsize=(2.0 + 1.5 * len(terrain_names), 1.8 + 0.8 * len(policies)),
+                           layout="constrained")
+    ax.imshow(values, cmap="viridis", vmin=-1, vmax=9, aspect="auto")
     ax.set_xticks(range(len(terrain_names)), terrain_names, rotation=30, ha="right")
     ax.set_yticks(range(len(policies)), policies)
     ax.set_xlabel("test terrain")
