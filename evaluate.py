@@ -16,6 +16,9 @@ terrains. Episodes last the training's longest episode, stretched in proportion 
 exceeds the training's farthest target (6 m on Stones-Everywhere: 7 s x 6 / 4.9 = 8.6 s). A sweep
 over distances (`--distances`, Fig. 8) runs every distance on one env and one compile: the tiles
 of the farthest, the same spawns at each distance, each robot's target and episode its own.
+Beside success, the level tests and the matrix report `arrived_by_level`: the robots that came
+within the radius at some step, alive, whether or not they stayed. The gap between the two is the
+share that crossed and then walked on (or fell): a policy that cannot hold at its target.
 
 Each level is tested on `--terrains` randomized tiles (10 by default, so 100 terrains over 10 levels)
 with `--trials` robots per level (1000 by default, spread evenly over its tiles), all levels in one
@@ -193,7 +196,8 @@ def eval_env(env_name: str, env_config):
 
 
 def _first_episodes(env, actor: Actor, keys, bands, distance=None, length=None, push=None):
-    """[n] success and [n] fall of each robot's first episode on tile band `bands` [n].
+    """[n] success, [n] fall and [n] arrival (within the success radius at some step, alive) of
+    each robot's first episode on tile band `bands` [n].
 
     On an env with targets, `distance` [n] m and `length` [n] s (the env's own by default) move
     each robot's target along the direction the env drew to its own distance and set its
@@ -215,11 +219,11 @@ def _first_episodes(env, actor: Actor, keys, bands, distance=None, length=None, 
         push = (jnp.zeros(n), jnp.zeros(n), jnp.zeros((n, 3)))
     if (id(env), actor.act) not in _EPISODES:
         _EPISODES[id(env), actor.act] = _episodes(env, actor.act)
-    success, fell, finished = jax.device_get(
+    success, fell, arrived, finished = jax.device_get(
         _EPISODES[id(env), actor.act](actor.params, keys, bands, push, *targets))
     if not finished.all():
         raise RuntimeError("some episodes did not end within the episode length")
-    return success, fell
+    return success, fell, arrived
 
 
 def has_targets(env) -> bool:
@@ -230,7 +234,7 @@ def has_targets(env) -> bool:
 
 def _episodes(env, act):
     """The jitted (actor params, keys [n], bands [n], push[, distance [n], length [n]]) -> ([n]
-    success, [n] fall, [n] ended), the arguments as in `_first_episodes`."""
+    success, [n] fall, [n] arrival, [n] ended), the arguments as in `_first_episodes`."""
     @jax.jit
     def episodes(params, keys, bands, push, *targets):
         global compilations
@@ -246,7 +250,7 @@ def _episodes(env, act):
         push_start, push_end, push_force = push
 
         def one_step(carry, _):
-            state, success, fell, finished = carry
+            state, success, fell, arrived, finished = carry
             now = state.info["step"] * env.dt
             pushed = (now >= push_start) & (now < push_end)
             state = jax.vmap(env.push_feet)(state, jnp.where(pushed[:, None], push_force, 0.0))
@@ -254,13 +258,14 @@ def _episodes(env, act):
             ended = state.done.astype(bool) & ~finished
             success = jnp.where(ended, state.metrics["success"], success)
             fell = jnp.where(ended, state.metrics["fell"], fell)
-            return (state, success, fell, finished | ended), None
+            arrived = jnp.where(ended, state.metrics["arrived"], arrived)
+            return (state, success, fell, arrived, finished | ended), None
 
         zeros = jnp.zeros(bands.shape[0])
-        init = (state, zeros, zeros, jnp.zeros(bands.shape[0], bool))
-        (_, success, fell, finished), _ = jax.lax.scan(one_step, init, None,
-                                                       length=env.max_episode_steps + 1)
-        return success, fell, finished
+        init = (state, zeros, zeros, zeros, jnp.zeros(bands.shape[0], bool))
+        (_, success, fell, arrived, finished), _ = jax.lax.scan(
+            one_step, init, None, length=env.max_episode_steps + 1)
+        return success, fell, arrived, finished
     return episodes
 
 
@@ -268,6 +273,16 @@ def success_rates(actor: Actor, train_config, terrain: str, levels, distance: fl
                   num_terrains: int, seed: int = 0) -> dict[int, float]:
     """Success rate per level: `trials` robots on each level, one episode each, on the test set
     up from `train_config` (the actor's own, or the terrain's for the transfer matrix)."""
+    return level_outcomes(actor, train_config, terrain, levels, distance, trials, num_terrains,
+                          seed)["success"]
+
+
+def level_outcomes(actor: Actor, train_config, terrain: str, levels, distance: float, trials: int,
+                   num_terrains: int, seed: int = 0) -> dict[str, dict[int, float]]:
+    """{"success": rate per level, "arrived": rate per level} of `success_rates`' test. "arrived"
+    counts the robots that came within the success radius at some step, alive, whether or not they
+    stayed there to the end: over "success", the share that crossed and walked on or fell after.
+    (A velocity policy's env has no targets: its "arrived" is 0.)"""
     if actor.config.env_name != train_config.env_name:
         raise ValueError(f"{actor.label} was trained on the {actor.config.env_name!r} env; this "
                          f"test runs the {train_config.env_name!r} env")
@@ -275,9 +290,10 @@ def success_rates(actor: Actor, train_config, terrain: str, levels, distance: fl
                    eval_env_config(train_config, terrain, levels, distance, num_terrains))
     bands = jnp.repeat(jnp.arange(len(levels), dtype=jnp.int32), trials)
     keys = jax.random.split(jax.random.PRNGKey(seed), bands.shape[0])
-    success, _ = _first_episodes(env, actor, keys, bands)
-    rates = success.reshape(len(levels), trials).mean(axis=1)
-    return {int(level): float(rate) for level, rate in zip(levels, rates)}
+    success, _, arrived = _first_episodes(env, actor, keys, bands)
+    return {name: {int(level): float(rate) for level, rate in
+                   zip(levels, outcome.reshape(len(levels), trials).mean(axis=1))}
+            for name, outcome in (("success", success), ("arrived", arrived))}
 
 
 def success_by_distance(actor: Actor, train_config, terrain: str, level: int, distances,
@@ -298,7 +314,7 @@ def success_by_distance(actor: Actor, train_config, terrain: str, level: int, di
                                      jnp.float32), trials)
     # The same spawns, directions and terrains at every distance, as each distance's own test had.
     keys = jnp.tile(jax.random.split(jax.random.PRNGKey(seed), trials), (len(distances), 1))
-    success, _ = _first_episodes(env, actor, keys, jnp.zeros(per_robot.shape[0], jnp.int32),
+    success, _, _ = _first_episodes(env, actor, keys, jnp.zeros(per_robot.shape[0], jnp.int32),
                                  per_robot, lengths)
     rates = success.reshape(len(distances), trials).mean(axis=1)
     return {d: float(rate) for d, rate in zip(distances, rates)}
@@ -325,7 +341,7 @@ def push_recovery(actor: Actor, train_config, terrain: str, level: int, distance
                                         maxval=PUSH_ONSET[1] * length), forces.shape[0])
     direction = jnp.stack([jnp.cos(angle), jnp.sin(angle), jnp.zeros_like(angle)], axis=-1)
     push = (onset, onset + duration, jnp.repeat(forces, trials)[:, None] * direction)
-    success, fell = _first_episodes(env, actor, keys, jnp.zeros(keys.shape[0], jnp.int32),
+    success, fell, _ = _first_episodes(env, actor, keys, jnp.zeros(keys.shape[0], jnp.int32),
                                     push=push)
     success = success.reshape(-1, trials).mean(axis=1)
     fell = fell.reshape(-1, trials).mean(axis=1)
@@ -600,18 +616,22 @@ def main(argv=None):
             parser.error(str(error))
         actors = {name: load_actor(directory) for name, directory in pairs}
         settings["checkpoint_steps"] = {name: actor.step for name, actor in actors.items()}
-        matrix, rates = {name: {} for name in actors}, {name: {} for name in actors}
+        matrix, rates, arrivals = ({name: {} for name in actors} for _ in range(3))
         stem = args.name or "transfer"
-        result = {"transfer_matrix": matrix, "success_by_level": rates, "settings": settings}
+        result = {"transfer_matrix": matrix, "success_by_level": rates,
+                  "arrived_by_level": arrivals, "settings": settings}
         # Every policy meets the same test on a terrain, set up from the config trained on it
         # (its episode length, spawn yaw, randomization), and shares one compile there.
         for terrain, test_config in test_configs.items():
             for name, actor in actors.items():
-                r = success_rates(actor, test_config, terrain, list(range(tiles.NUM_LEVELS)),
-                                  args.distance, args.trials, args.terrains, args.seed)
-                rates[name][terrain] = r
+                outcomes = level_outcomes(actor, test_config, terrain,
+                                          list(range(tiles.NUM_LEVELS)), args.distance,
+                                          args.trials, args.terrains, args.seed)
+                r = rates[name][terrain] = outcomes["success"]
+                arrivals[name][terrain] = outcomes["arrived"]
                 matrix[name][terrain] = transfer_value(r)
-                print(f"{name} on {terrain}: {matrix[name][terrain]} ({r})", flush=True)
+                print(f"{name} on {terrain}: {matrix[name][terrain]} (success {r}; arrived "
+                      f"{ {k: round(v, 3) for k, v in outcomes['arrived'].items()} })", flush=True)
                 # Written after every cell, so a run stopped by a time limit keeps what it did.
                 _write_result(args.out / f"{stem}.json", result, start, complete=False)
         _plot_matrix(matrix, rates, [p[0] for p in pairs], list(tiles.TERRAIN_TYPES),
@@ -658,25 +678,32 @@ def main(argv=None):
             def curve_of(actor):
                 return {str(d): v for d, v in success_by_distance(
                     actor, actor.config, args.terrain, args.level, xs, args.trials,
-                    args.terrains, args.seed).items()}
+                    args.terrains, args.seed).items()}, None
         else:
             xs, axis, xlabel = _parse_levels(args.levels), "level", "level"
             title = f"{args.terrain}, {args.distance:g} m"
             stem = args.name or f"success_vs_level_{args.terrain}_{args.distance:g}m"
 
             def curve_of(actor):
-                return {str(k): v for k, v in success_rates(
-                    actor, actor.config, args.terrain, xs, args.distance, args.trials,
-                    args.terrains, args.seed).items()}
+                outcomes = level_outcomes(actor, actor.config, args.terrain, xs, args.distance,
+                                          args.trials, args.terrains, args.seed)
+                return tuple({str(k): v for k, v in outcomes[name].items()}
+                             for name in ("success", "arrived"))
         key = f"success_by_{axis}"
-        curves = {}
+        curves, arrivals = {}, {}
         for actor in actors:
-            curves[actor.label] = curve = curve_of(actor)
-            print(f"{actor.label}: " + ", ".join(f"{axis} {x} {v:.3f}" for x, v in curve.items()),
-                  flush=True)
-        # One checkpoint: {key: {x: rate}}; several: {key: {label: {x: rate}}}.
-        result = {key: curves[actors[0].label] if len(actors) == 1 else curves,
-                  "settings": settings}
+            curves[actor.label], arrived = curve_of(actor)
+            line = ", ".join(f"{axis} {x} {v:.3f}" for x, v in curves[actor.label].items())
+            if arrived is not None:
+                arrivals[actor.label] = arrived
+                line += " | arrived: " + ", ".join(f"{v:.3f}" for v in arrived.values())
+            print(f"{actor.label}: {line}", flush=True)
+
+        def one_or_all(per_label):  # one checkpoint: {x: rate}; several: {label: {x: rate}}
+            return per_label[actors[0].label] if len(actors) == 1 else per_label
+        result = {key: one_or_all(curves), "settings": settings}
+        if arrivals:
+            result["arrived_by_level"] = one_or_all(arrivals)
         _plot(xs, {label: list(c.values()) for label, c in curves.items()}, xlabel, title,
               args.out / f"{stem}.png")
     _write_result(args.out / f"{stem}.json", result, start, complete=True)

@@ -42,6 +42,9 @@ def test_evaluate_and_render_a_tiny_checkpoint(untrained_generalist, tmp_path):
                             "--out", str(tmp_path)])
     assert set(result["success_by_level"]) == {"0", "9"}
     assert result["settings"]["checkpoint_steps"] == {generalist.name: 0}
+    # Every success also arrived (a robot that ends within the radius was there at some step).
+    assert set(result["arrived_by_level"]) == {"0", "9"}
+    assert all(result["arrived_by_level"][k] >= v for k, v in result["success_by_level"].items())
     assert result["settings"]["complete"] is True
     assert all(0.0 <= v <= 1.0 for v in result["success_by_level"].values())
     assert (tmp_path / "success_vs_level_stones_everywhere_1m.png").stat().st_size > 5000
@@ -65,6 +68,7 @@ def test_evaluate_and_render_a_tiny_checkpoint(untrained_generalist, tmp_path):
                             "--out", str(tmp_path)])
     assert evaluate.compilations - compiled == 1
     assert result["success_by_distance"] == {"0.0": 1.0, "1.0": 0.0}
+    assert "arrived_by_level" not in result
     assert result["settings"]["distances"] == "0,1"
     assert (tmp_path / "success_vs_distance_stones_everywhere_level0.png").stat().st_size > 5000
     # A test at 0 m draws no direction to move the targets along: they stay at the spawn, and
@@ -72,7 +76,7 @@ def test_evaluate_and_render_a_tiny_checkpoint(untrained_generalist, tmp_path):
     result = evaluate.main(["--ckpt", str(generalist / "checkpoints"), "--levels", "0",
                             "--distance", "0", "--trials", "4", "--terrains", "1",
                             "--out", str(tmp_path)])
-    assert result["success_by_level"] == {"0": 1.0}
+    assert result["success_by_level"] == {"0": 1.0} == result["arrived_by_level"]
     # The transfer matrix: every policy on each terrain's own test (its tiny config's, for short
     # episodes here), one compile per terrain.
     with pytest.raises(SystemExit):  # the variants set up the transfer tests only
@@ -91,6 +95,7 @@ def test_evaluate_and_render_a_tiny_checkpoint(untrained_generalist, tmp_path):
     assert list(matrix) == ["a", "b"] and matrix["a"] == matrix["b"]
     assert set(matrix["a"]) == set(tiles.TERRAIN_TYPES)
     assert all(-1 <= v < tiles.NUM_LEVELS for v in matrix["a"].values())
+    assert set(result["arrived_by_level"]["a"]) == set(tiles.TERRAIN_TYPES)
     assert (tmp_path / "transfer.png").stat().st_size > 5000
     result = evaluate.main(["--ckpt", str(generalist / "checkpoints"), "--waypoints", "--level", "0",
                             "--count", "3", "--radius", "0.5", "--segment-time", "0.4",
@@ -135,9 +140,10 @@ def test_a_stopped_transfer_matrix_keeps_the_cells_it_finished(untrained_general
         if len(cells) == 2:
             raise KeyboardInterrupt  # as `timeout` stops a run
         cells.append(terrain)
-        return {level: 1.0 if level <= len(cells) else 0.0 for level in levels}
+        success = {level: 1.0 if level <= len(cells) else 0.0 for level in levels}
+        return {"success": success, "arrived": success}
 
-    monkeypatch.setattr(evaluate, "success_rates", two_cells_then_stop)
+    monkeypatch.setattr(evaluate, "level_outcomes", two_cells_then_stop)
     ckpt = untrained_generalist / "checkpoints"
     with pytest.raises(KeyboardInterrupt):
         evaluate.main(["--transfer", "--ckpts", f"a={ckpt}", f"b={ckpt}", "--variants", "tiny",
