@@ -282,7 +282,7 @@ def level_outcomes(actor: Actor, train_config, terrain: str, levels, distance: f
     """{"success": rate per level, "arrived": rate per level} of `success_rates`' test. "arrived"
     counts the robots that came within the success radius at some step, alive, whether or not they
     stayed there to the end: over "success", the share that crossed and walked on or fell after.
-    (A velocity policy's env has no targets: its "arrived" is 0.)"""
+    (A velocity policy's env has no target: its robot arrived once it had walked the distance.)"""
     if actor.config.env_name != train_config.env_name:
         raise ValueError(f"{actor.label} was trained on the {actor.config.env_name!r} env; this "
                          f"test runs the {train_config.env_name!r} env")
