@@ -125,7 +125,7 @@ class Actor:
     act: Callable
     params: Any  # (observation normalizer, actor params)
     label: str
-    step: int = -1  # the checkpoint's training iteration, recorded in every result's settings
+    step: int  # the checkpoint's training iteration, recorded in every result's settings
 
     def __call__(self, obs, rng=None):
         return self.act(self.params, obs)
