@@ -172,8 +172,10 @@ def move_in_direction(x, c):
     The cosine does not depend on speed. So near the target a robot that creeps toward it and steps
     away fast earns more than one that stands, which matters only when the term stays on (as
     configs/se.py keeps it): the generalist 2292, trained so, ends only 20 % of its flat-ground
-    episodes at the target where 66 % got there (results/gen_bb_h200.md). `radius` (the success
-    radius, 0.5 m) keeps the term off where the robot should stand; not yet measured in training.
+    episodes at the target where 66 % got there (results/gen_bb_h200.md). `radius` > 0 turns the
+    term off that close to the target. Measured at the success radius (0.5 m), resumed from 2292
+    beside a control: fewer robots got there and fewer stayed (flat ground, 2 m: 43 % within, 10 %
+    at the end, against the control's 76 % and 35 %; results/gate_h200.md), so it stays 0.
     """
     planar = x.lin_vel[:2]
     cosine = jnp.dot(planar, x.to_target) / (jnp.linalg.norm(planar) + 1e-6)
