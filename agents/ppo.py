@@ -445,6 +445,9 @@ class Trainer:
             out["level/max"] = jnp.max(data["metrics"]["level"][-1])
             out["level/histogram"] = jnp.mean(data["metrics"]["level_hist"][-1], axis=0)
             out.update(self._per_level_outcomes(data))
+        if "frontier_level" in data["metrics"]:  # the curriculum's band, above review episodes
+            out["level/frontier_mean"] = jnp.mean(data["metrics"]["frontier_level"][-1])
+            out["level/frontier_max"] = jnp.max(data["metrics"]["frontier_level"][-1])
         return out
 
     @staticmethod

@@ -28,7 +28,10 @@ from envs import curriculum
 
 
 def _curriculum_state(env_state) -> dict:
-    return {"band": env_state.info["band"], "random_baseline": env_state.info["random_baseline"][0]}
+    """What a checkpoint keeps of the curriculum: each env's frontier (saved as "band"; the band
+    its episodes start from on resume) and the random-action baseline."""
+    return {"band": env_state.info["frontier"],
+            "random_baseline": env_state.info["random_baseline"][0]}
 
 
 def _start_envs(trainer: Trainer, rng, bands=None, random_baseline=None):
@@ -269,13 +272,16 @@ def run(config: config_dict.ConfigDict, workdir: str | pathlib.Path, init: str |
             to_limit = 60 * config.run.time_limit_minutes - elapsed  # the run stops at the sooner
             eta = (f"{_format_eta(max(to_limit, 0.0))} (time limit)"
                    if time_limited and to_limit < to_finish else _format_eta(to_finish))
+            # With review episodes the episodes' levels sit below the curriculum's frontier.
+            frontier = (f", frontier {metrics['level/frontier_mean']:.2f}"
+                        if config.env.get("curriculum", {}).get("review_fraction", 0.0) else "")
             log(f"it {iteration + 1}/{total} | steps {metrics['env_steps'] / 1e6:.2f}M | "
                 f"{metrics['steps_per_second']:,.0f} steps/s | "
                 f"reward {metrics['reward/extrinsic_per_step']:+.4f} "
                 f"(+{metrics['reward/intrinsic_per_step']:.4f} rnd) | "
                 f"return {metrics.get('episode/return', float('nan')):+.2f} | "
                 f"level {metrics.get('level/mean', float('nan')):.2f} "
-                f"(max {metrics.get('level/max', float('nan')):.0f}) | "
+                f"(max {metrics.get('level/max', float('nan')):.0f}{frontier}) | "
                 f"success {metrics.get('episode/success', float('nan')):.2f} "
                 f"(arrived {metrics.get('episode/arrived', float('nan')):.2f}) | "
                 f"episode {metrics.get('episode/episode_time', float('nan')):.2f} s | "

@@ -13,8 +13,16 @@ and send a robot that solved the hardest band to a uniformly random band.
   not reach its target.
 * `fixed`: robots stay on their band (evaluation on given levels).
 
-The curriculum state is the per-env band index in the env state (`info["band"]`) and the per-band
-baseline (`info["random_baseline"]`); nothing lives in Python objects.
+Review episodes (`review_fraction`, 0 in the paper): the band a rule moves is the robot's frontier,
+and each new episode is played on it, or with probability `review_fraction` on a band drawn
+uniformly from 0 to the frontier. A review episode below the frontier leaves the frontier where it
+is. The Stones-2Rows specialist spent 80-93 % of its episodes on levels 6-7, where few robots reach
+the target and standing at it is rarely practised (results/s2_pace_cpu.md); review episodes give it
+episodes that arrive without moving the frontier back.
+
+The curriculum state is the per-env frontier in the env state (`info["frontier"]`; `info["band"]`
+is the band the current episode is played on, the same without review) and the per-band baseline
+(`info["random_baseline"]`); nothing lives in Python objects.
 """
 
 from __future__ import annotations
@@ -51,6 +59,23 @@ def next_band(band: jax.Array, success: jax.Array, distance_ratio: jax.Array,
     solved_hardest = success & (band == num_bands - 1)
     random_band = jax.random.randint(rng, (), 0, num_bands)
     return jnp.where(solved_hardest, random_band, stepped).astype(jnp.int32)
+
+
+def next_frontier(frontier: jax.Array, band: jax.Array, moved: jax.Array) -> jax.Array:
+    """The frontier after an episode on `band` whose rule gave `moved`: the rule moves the frontier
+    only when the episode was played on it (a review episode below it leaves it), int32 []."""
+    return jnp.where(band == frontier, moved, frontier).astype(jnp.int32)
+
+
+def episode_band(frontier: jax.Array, rng: jax.Array, review_fraction: float) -> jax.Array:
+    """The band of the next episode, int32 []: the frontier, or with probability `review_fraction`
+    a band uniform over 0..frontier (a review episode; it may draw the frontier itself)."""
+    if review_fraction == 0.0:
+        return frontier
+    review_key, band_key = jax.random.split(rng)
+    review = jax.random.bernoulli(review_key, review_fraction)
+    lower = jax.random.randint(band_key, (), 0, frontier + 1)
+    return jnp.where(review, lower, frontier).astype(jnp.int32)
 
 
 def measure_random_baseline(env, num_envs: int, rng: jax.Array) -> jax.Array:

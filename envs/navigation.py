@@ -74,7 +74,8 @@ def default_config() -> config_dict.ConfigDict:
                    joint_vel=1.5, height_scan=0.1),
         randomize=randomize.default_config(),
         rewards=rewards.default_config(),
-        curriculum=dict(mode="relaxed", initial_max_band=1),
+        # review_fraction: the share of episodes played below the frontier (envs/curriculum.py).
+        curriculum=dict(mode="relaxed", initial_max_band=1, review_fraction=0.0),
     ))
 
 
@@ -126,6 +127,22 @@ class NavigationEnv(Env):
 
     def __init__(self, config: config_dict.ConfigDict, grid: terrain_grid.TerrainGrid | None = None):
         self.config = config
+        # Checked first: a bad config is named before the grid and the model are built.
+        if config.curriculum.mode not in self.curriculum_modes:
+            raise ValueError(f"curriculum.mode {config.curriculum.mode!r} is not one of "
+                             f"{self.curriculum_modes}")
+        if not 0.0 <= config.curriculum.review_fraction < 1.0:
+            raise ValueError("curriculum.review_fraction must be in [0, 1), got "
+                             f"{config.curriculum.review_fraction!r}")
+        # Evaluation (`fixed`) plays every episode on its given band.
+        self._review_fraction = (0.0 if config.curriculum.mode == "fixed"
+                                 else float(config.curriculum.review_fraction))
+        if config.task.direction not in ("any", "x"):
+            raise ValueError(f"task.direction must be 'any' or 'x', got {config.task.direction!r}")
+        unknown = set(config.rewards.keys()) - set(self.reward_terms)
+        if unknown:
+            raise ValueError(f"unknown reward terms in config: {sorted(unknown)}; "
+                             f"known: {sorted(self.reward_terms)}")
         self.grid = grid if grid is not None else make_grid(config.terrain)
         sim = config.sim
         self.mj_model = build_model(self.grid, timestep=sim.timestep, iterations=sim.iterations,
@@ -140,15 +157,6 @@ class NavigationEnv(Env):
         self.hmap = scan.HeightMap.from_grid(self.grid)
         self.num_bands = self.grid.num_levels
         self.max_episode_steps = int(math.ceil(config.task.episode_length[1] / self.dt))
-        if config.curriculum.mode not in self.curriculum_modes:
-            raise ValueError(f"curriculum.mode {config.curriculum.mode!r} is not one of "
-                             f"{self.curriculum_modes}")
-        if config.task.direction not in ("any", "x"):
-            raise ValueError(f"task.direction must be 'any' or 'x', got {config.task.direction!r}")
-        unknown = set(config.rewards.keys()) - set(self.reward_terms)
-        if unknown:
-            raise ValueError(f"unknown reward terms in config: {sorted(unknown)}; "
-                             f"known: {sorted(self.reward_terms)}")
 
         m = self.mj_model
         self._tile_centres = jnp.asarray(self.grid.tile_centres())
@@ -209,7 +217,7 @@ class NavigationEnv(Env):
         variant_key, episode_key, rng = jax.random.split(rng, 3)
         variant = jax.random.randint(variant_key, (), 0, self.grid.num_variants)
         data, info = self._new_episode(episode_key, jnp.asarray(band, jnp.int32), variant)
-        info.update(rng=rng, iteration=jnp.zeros((), jnp.int32),
+        info.update(rng=rng, iteration=jnp.zeros((), jnp.int32), frontier=info["band"],
                     random_baseline=jnp.ones(self.num_bands))
         obs_key, info["rng"] = jax.random.split(info["rng"])
         metrics = {"sum/" + name: jnp.zeros(()) for name in self._active_terms()}
@@ -276,12 +284,16 @@ class NavigationEnv(Env):
 
         info.update(rng=rng, arrived=arrived, last_action=action, prev_base_vel=qvel[:6],
                     prev_feet_pos=feet_pos, prev_feet_vel=feet_vel)
-        next_band = self._next_band(info, success, progress, band_key)
+        frontier = curriculum.next_frontier(info["frontier"], info["band"],
+                                            self._next_band(info, success, progress, band_key))
+        next_band = curriculum.episode_band(frontier, jax.random.fold_in(band_key, 1),
+                                            self._review_fraction)
         variant_key, episode_key = jax.random.split(reset_key)
         variant = jax.random.randint(variant_key, (), 0, self.grid.num_variants)
         fresh_data, fresh_info = self._new_episode(episode_key, next_band, variant)
         data = select(done, fresh_data, data)
         info.update(select(done, fresh_info, {k: info[k] for k in fresh_info}))
+        info["frontier"] = jnp.where(done, frontier, info["frontier"])
         obs = self._observe(data, info, obs_key)
         return State(pipeline_state=data, obs=obs, reward=reward, done=done.astype(jnp.float32),
                      metrics=metrics, info=info)
@@ -378,6 +390,7 @@ class NavigationEnv(Env):
     def _episode_metrics(self, info, distance, success, fell, distance_ratio):
         band = info["band"]
         return {"level": self._band_levels[band].astype(jnp.float32),
+                "frontier_level": self._band_levels[info["frontier"]].astype(jnp.float32),
                 "level_hist": jax.nn.one_hot(band, self.num_bands),
                 "distance": distance, "success": success.astype(jnp.float32),
                 "fell": fell.astype(jnp.float32), "distance_ratio": distance_ratio,

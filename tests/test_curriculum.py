@@ -60,3 +60,17 @@ def test_random_baseline_is_measured_per_band(stones_env):
     assert baseline.shape == (2,)
     # Random actions make little progress toward targets 0.5-1.5 m away.
     assert np.all(baseline > 0.6) and np.all(baseline < 1.5)
+
+
+def test_review_episodes_play_below_the_frontier_and_leave_it():
+    frontier = jnp.array(3, jnp.int32)
+    assert int(curriculum.episode_band(frontier, KEY, 0.0)) == 3
+    draws = np.array([int(curriculum.episode_band(frontier, jax.random.PRNGKey(k), 0.5))
+                      for k in range(400)])
+    assert set(draws) == {0, 1, 2, 3}
+    # Half are reviews, a quarter of which draw the frontier itself: 3/8 below it.
+    assert abs(np.mean(draws < 3) - 0.375) < 0.08
+    assert int(curriculum.episode_band(jnp.array(0, jnp.int32), KEY, 0.9)) == 0
+    # The rule moves the frontier only after an episode played on it.
+    assert int(curriculum.next_frontier(frontier, jnp.array(3), jnp.array(2))) == 2
+    assert int(curriculum.next_frontier(frontier, jnp.array(1), jnp.array(0))) == 3

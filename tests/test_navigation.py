@@ -87,6 +87,25 @@ def test_curriculum_state_moves_with_the_rule(stones_batch, stones_reset_on_band
     for i in range(80):
         state = step(state, jnp.zeros((4, 12)))
     assert np.all(np.asarray(state.info["band"]) == 0)
+    assert np.all(np.asarray(state.info["frontier"]) == 0)
+
+
+def test_an_episode_below_the_frontier_leaves_it(stones_batch, stones_reset_on_band):
+    """A robot whose episode is played on band 0 below its frontier 1 (a review episode) is not
+    demoted by a failure that demotes (random-action baseline 0): its next episode is on 1."""
+    _, step = stones_batch
+    state = stones_reset_on_band(jax.random.split(jax.random.PRNGKey(3), 4), jnp.zeros(4, jnp.int32))
+    state.info["frontier"] = jnp.ones(4, jnp.int32)
+    state.info["random_baseline"] = jnp.zeros((4, 2))
+    ended = np.zeros(4, bool)
+    band, frontier = np.zeros(4, int), np.zeros(4, int)
+    for i in range(75):  # episodes of 1-1.4 s: each ends once
+        state = step(state, jnp.zeros((4, 12)))
+        first = np.asarray(state.done, bool) & ~ended
+        band[first] = np.asarray(state.info["band"])[first]
+        frontier[first] = np.asarray(state.info["frontier"])[first]
+        ended |= first
+    assert np.all(ended) and np.all(band == 1) and np.all(frontier == 1)
 
 
 def _stand_on_target(env, rng):
@@ -202,6 +221,10 @@ def test_bad_configs_name_the_problem():
     config = envs.default_config("navigation")
     config.curriculum.mode = "easy"
     with pytest.raises(ValueError, match="curriculum.mode 'easy'"):
+        envs.make("navigation", config)
+    config.curriculum.mode = "relaxed"
+    config.curriculum.review_fraction = 1.0
+    with pytest.raises(ValueError, match=r"review_fraction must be in \[0, 1\), got 1.0"):
         envs.make("navigation", config)
     with pytest.raises(ValueError, match="unknown env 'walk'"):
         envs.make("walk", config)
