@@ -3,7 +3,8 @@
     python scripts/gait_check.py --ckpt DIR [--terrain stones_everywhere] [--level 0] [--robots 32]
                                  [--distance 3] [--set KEY=VALUE] [--sampled [--std-scale K]]
                                  [--hide-pits] [--critic] [--symmetry] [--gaps] [--crossing]
-                                 [--contacts] [--steps] [--curiosity]
+                                 [--contacts] [--steps] [--curiosity] [--returns]
+                                 [--stand-at-target]
 
 One episode per robot, as `evaluate.py` runs them (deterministic policy, noise and physics
 randomization on, pushes off), on one tile of `--terrain` (or flat ground, `flat`, to tell the gait
@@ -60,6 +61,13 @@ anything next to what a fall costs? With `--gaps` or `--crossing` also near the 
 `GAP_APPROACH` before it to `CROSSED_MARGIN` past it) and elsewhere; always within the success
 radius, slow (< 0.2 m/s) or moving, and outside it: does novelty pay a robot to walk on past its
 target rather than stop there?
+
+`--returns` reports each reward term's sum over the episode (`returns_report`), over all robots,
+those that reached the target and the rest. `--stand-at-target` zeroes a robot's actions (its
+joints held at the default pose) from the step after it first gets within the success radius.
+The two runs share their seeds, so they are the same episodes up to each robot's arrival: whether
+standing from there earns more than what the policy does tells a policy that has not learned to
+stop (standing pays more) from rewards that do not ask it to (the policy's choice pays more).
 """
 
 from __future__ import annotations
@@ -152,6 +160,26 @@ def crossing_report(along: np.ndarray, acting: np.ndarray, fell: np.ndarray, rea
                         "discounted_return": float(discounted[mine].mean()) if mine.any() else None,
                         "reached": float(reached[mine].mean()) if mine.any() else None}
     return report
+
+
+def returns_report(sums: dict, acting: np.ndarray, reached: np.ndarray) -> dict:
+    """Each reward term's sum over the first episode, mean over all robots, over those that
+    reached the target and over the rest, and the total (`return`).
+
+    `sums` {term: [T, B]} the env's running sums of each term in the episode (`sum/TERM`);
+    `acting` [T, B] the first episode's steps; `reached` [B]. A robot's sums are read at its last
+    acting step: the scan stops one step before the time-out, so a survivor's last step is left out
+    (one control step of each term).
+    """
+    last = np.maximum(acting.sum(axis=0) - 1, 0)
+    robots = np.arange(acting.shape[1])
+    per_robot = {name: value[last, robots] for name, value in sums.items()}
+    per_robot["return"] = sum(per_robot.values())
+    groups = {"all": np.ones_like(reached, bool), "reached": reached, "not_reached": ~reached}
+    return {group: {"robots": int(mine.sum()),
+                    **{name: float(value[mine].mean()) if mine.any() else None
+                       for name, value in per_robot.items()}}
+            for group, mine in groups.items()}
 
 
 def last_live_positions(xy: np.ndarray, alive: np.ndarray) -> np.ndarray:
@@ -464,6 +492,11 @@ def main(argv=None):
                         help="also report the footsteps: duty factor, step length, apex, slip")
     parser.add_argument("--curiosity", action="store_true",
                         help="also report the RND reward training would add, beside the env's")
+    parser.add_argument("--returns", action="store_true",
+                        help="also report each reward term's sum over the episode")
+    parser.add_argument("--stand-at-target", action="store_true",
+                        help="zero actions (the default pose) once a robot has got within the "
+                             "success radius: does standing there pay more than the policy?")
     parser.add_argument("--moved", type=float, nargs="+", default=[0.0, 0.5, 1.0, 2.0, 4.0],
                         help="target distances (m, straight ahead) the critic is asked about")
     args = parser.parse_args(argv)
@@ -488,6 +521,9 @@ def main(argv=None):
     @jax.jit
     def episode(keys):
         state = jax.vmap(env.reset_on_band, in_axes=(0, None))(keys, jnp.int32(0))
+        # The rewards are training's at the checkpoint's iteration (terms that switch off after
+        # some iterations, e.g. a specialist's "Move in Direction", stay off).
+        state.info["iteration"] = jnp.full_like(state.info["iteration"], training.iteration)
         start = state.pipeline_state.qpos[:, :2]
 
         def one_step(carry, key):
@@ -495,6 +531,8 @@ def main(argv=None):
             seen = state.obs  # what RND reads in training, pits shown or not
             obs = hide_pits(state.obs, scan) if args.hide_pits else state.obs
             action = act(obs, key)
+            if args.stand_at_target:
+                action = jnp.where(state.info["arrived"][:, None], 0.0, action)
             state = jax.vmap(env.step)(state, action)
             acting, alive = alive, alive & (state.done == 0)
             v = state.pipeline_state.qvel[:, :2]
@@ -516,6 +554,9 @@ def main(argv=None):
                 row.update(contact_dist=contact.dist, contact_geom=contact.geom[..., 1],
                            sphere_xpos={k: state.pipeline_state.geom_xpos[:, v]
                                         for k, v in spheres.items()})
+            if args.returns:
+                row["sums"] = {k[len("sum/"):]: v for k, v in state.metrics.items()
+                               if k.startswith("sum/")}
             if args.curiosity:
                 row.update(seen=seen, action=action, fell_now=state.metrics["fell"] > 0)
             if args.steps:
@@ -547,7 +588,7 @@ def main(argv=None):
                                    float(env_config.task.success_radius), env.dt)
     report = {"terrain": args.terrain, "set": args.set, "level": args.level,
               "distance": args.distance, "sampled": args.sampled, "std_scale": args.std_scale,
-              "hide_pits": args.hide_pits, **means}
+              "hide_pits": args.hide_pits, "stand_at_target": args.stand_at_target, **means}
     if args.critic:
         report["critic"] = critic_report(trainer, training, env.layout, np.asarray(rows["obs"]),
                                          np.asarray(rows["reward"]), np.asarray(rows["acting"]),
@@ -585,6 +626,8 @@ def main(argv=None):
         report["first_gap_crossing"] = crossing_report(
             along, np.asarray(rows["acting"]), ~alive[-1], reached, near + width,
             np.asarray(rows["reward"]), float(config.ppo.discount))
+    if args.returns:
+        report["returns"] = returns_report(rows["sums"], np.asarray(rows["acting"]), reached)
     print(json.dumps(report, indent=1))
     return report
 

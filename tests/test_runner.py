@@ -304,6 +304,17 @@ def test_a_loaded_policy_samples_only_when_asked_and_the_gait_check_diagnostics(
     assert {"value_target_0m_ahead", "value_target_2m_ahead"} <= set(rows[0])
     assert rows[0]["value_target_0m_ahead"] != rows[0]["value_target_2m_ahead"]
 
+    # Returns by term, read at each robot's last acting step (robot 2's is step 3).
+    sums = {"position_tracking": np.cumsum(np.ones((6, 3)), axis=0),
+            "termination": np.zeros((6, 3))}
+    sums["termination"][3:, 2] = -50.0
+    split = gait_check.returns_report(sums, acting, np.array([True, False, False]))
+    assert split["reached"] == {"robots": 1, "position_tracking": 6.0, "termination": 0.0,
+                                "return": 6.0}
+    assert split["not_reached"] == {"robots": 2, "position_tracking": 5.0, "termination": -25.0,
+                                    "return": -20.0}
+    assert split["all"]["robots"] == 3 and split["all"]["return"] == pytest.approx(-34.0 / 3)
+
     # An actor whose mean is 0 everywhere (and whose std is the same for all joints) is symmetric:
     # no asymmetry, no mirrored pair outside the clip range; the trained tiny actor is not.
     mirrors = types.SimpleNamespace(
