@@ -65,9 +65,10 @@ target rather than stop there?
 `--returns` reports each reward term's sum over the episode (`returns_report`), over all robots,
 those that reached the target and the rest. `--stand-at-target` zeroes a robot's actions (its
 joints held at the default pose) from the step after it first gets within the success radius.
-The two runs share their seeds, so they are the same episodes up to each robot's arrival: whether
-standing from there earns more than what the policy does tells a policy that has not learned to
-stop (standing pays more) from rewards that do not ask it to (the policy's choice pays more).
+The two runs share their seeds, so they are the same episodes up to each robot's arrival: does
+standing from there earn more than what the policy does? The default pose at once is an abrupt
+stop, though: on flat ground half of the Stones-2Rows specialist's robots, arriving at ~0.6 m/s,
+fell from it (results/s2_pace_cpu.md), so it says more of a policy that arrives slowly.
 """
 
 from __future__ import annotations
