@@ -274,7 +274,7 @@ def run(config: config_dict.ConfigDict, workdir: str | pathlib.Path, init: str |
                    if time_limited and to_limit < to_finish else _format_eta(to_finish))
             # With review episodes the episodes' levels sit below the curriculum's frontier.
             frontier = (f", frontier {metrics['level/frontier_mean']:.2f}"
-                        if config.env.get("curriculum", {}).get("review_fraction", 0.0) else "")
+                        if "level/frontier_mean" in metrics else "")
             log(f"it {iteration + 1}/{total} | steps {metrics['env_steps'] / 1e6:.2f}M | "
                 f"{metrics['steps_per_second']:,.0f} steps/s | "
                 f"reward {metrics['reward/extrinsic_per_step']:+.4f} "

@@ -389,12 +389,14 @@ class NavigationEnv(Env):
 
     def _episode_metrics(self, info, distance, success, fell, distance_ratio):
         band = info["band"]
-        return {"level": self._band_levels[band].astype(jnp.float32),
-                "frontier_level": self._band_levels[info["frontier"]].astype(jnp.float32),
-                "level_hist": jax.nn.one_hot(band, self.num_bands),
-                "distance": distance, "success": success.astype(jnp.float32),
-                "fell": fell.astype(jnp.float32), "distance_ratio": distance_ratio,
-                "episode_time": info["step"] * self.dt}
+        metrics = {"level": self._band_levels[band].astype(jnp.float32),
+                   "level_hist": jax.nn.one_hot(band, self.num_bands),
+                   "distance": distance, "success": success.astype(jnp.float32),
+                   "fell": fell.astype(jnp.float32), "distance_ratio": distance_ratio,
+                   "episode_time": info["step"] * self.dt}
+        if self._review_fraction:  # without review episodes the frontier is `level`
+            metrics["frontier_level"] = self._band_levels[info["frontier"]].astype(jnp.float32)
+        return metrics
 
     def use_collider(self) -> None:
         """Puts this env's sphere-heightfield collider in MJX's table, which is process-wide and
