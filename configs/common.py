@@ -69,6 +69,9 @@ def specialist_config(terrain: str, *, episode_length, target_distance, num_iter
     Targets lie ahead or behind along the course; the robot spawns facing along it (+-0.5 rad) and
     the target heading is the course direction (+-0.3 rad).
     """
+    if "velocity" in [v.strip() for v in variants.split(",")]:
+        raise ValueError("the 'velocity' variant (w/o navigation) is the generalist's ablation, "
+                         "configs/se.py:velocity; the specialists' rewards are navigation terms")
     config = generalist_ppo(base_config("navigation"))
     config.env.terrain.name = terrain
     config.env.task.update(direction="x", episode_length=episode_length,

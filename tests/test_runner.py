@@ -91,11 +91,17 @@ def test_the_generalist_config_holds_its_measured_departures_in_every_variant():
         assert config.ppo.discount == 0.995 and config.ppo.entropy_coef == 0.0
         assert config.rnd.pays_after_arrival is False
     assert table.move_in_direction.iterations == 150  # the paper's, kept for the specialists
-    specialist = s2.get_config()  # finetunes the generalist's critic: same discount
-    assert specialist.ppo.discount == 0.995 and specialist.ppo.entropy_coef == 0.0
-    assert specialist.env.rewards.move_in_direction.iterations == 150
-    assert specialist.rnd.pays_after_arrival is True
+    for specialist in (s2.get_config(), bb.get_config()):  # finetune the generalist's critic
+        assert specialist.ppo.discount == 0.995 and specialist.ppo.entropy_coef == 0.0
+        assert specialist.env.rewards.move_in_direction.iterations == 150
+    # Stones-2Rows' measured departures (configs/s2.py); Balance-Beams keeps the paper's.
+    assert s2.get_config().env.curriculum.review_fraction == 0.3
+    assert s2.get_config().rnd.pays_after_arrival is False
+    assert bb.get_config().env.curriculum.review_fraction == 0.0
+    assert bb.get_config().rnd.pays_after_arrival is True
     assert se.get_config("velocity").rnd.pays_after_arrival is True  # no target to arrive at
+    with pytest.raises(ValueError, match="'velocity' variant .* generalist's ablation"):
+        s2.get_config("tiny,velocity")
 
 
 @pytest.mark.parametrize("module", [s2, bb, sb])
