@@ -9,8 +9,9 @@ Two measured departures from the paper, for this specialist only:
   drawn from 0 to the robot's curriculum frontier. Without them the robots of a resumed run spent
   iterations 451-691 on levels 5-8 (not one episode on level 0) and lost the lower levels: 0.130
   on level 0 where the run's 450 had 0.265 (200 trials, 3.5 m);
-- no curiosity after arrival (`rnd.pays_after_arrival=False`, as the generalist's): review alone
-  kept 21 % of the level-0 robots at the target where with it 37 % stayed (CPU previews).
+- no curiosity after arrival (`rnd.pays_after_arrival=False`, as the generalist's): in 100-iteration
+  CPU previews review episodes alone kept 21 % of the level-0 robots at the target, with this
+  37 % (results/s2_pace_cpu.md).
 With both, the run resumed from 450 to 689 succeeded in 0.244 of the trials over levels 0-6 against
 450's 0.180 and the control's 0.114 (results/s2ab_h100.md).
 """
