@@ -26,12 +26,18 @@ def base_config(env_name: str = "navigation") -> config_dict.ConfigDict:
     return config
 
 
-def apply_variants(config: config_dict.ConfigDict, variants: str) -> config_dict.ConfigDict:
-    """Applies comma-separated variants; unknown names raise before anything is built."""
+def variant_names(variants: str) -> list[str]:
+    """The names in a comma-separated variant string; unknown names raise."""
     names = [v.strip() for v in variants.split(",") if v.strip()]
     unknown = [n for n in names if n not in VARIANTS]
     if unknown:
         raise ValueError(f"unknown config variant(s) {unknown}; expected some of {VARIANTS}")
+    return names
+
+
+def apply_variants(config: config_dict.ConfigDict, variants: str) -> config_dict.ConfigDict:
+    """Applies comma-separated variants; unknown names raise before anything is built."""
+    names = variant_names(variants)
     if "velocity" in names:  # "w/o navigation": velocity tracking with curiosity and augmentation
         env = envs.default_config("velocity")
         env.terrain = config.env.terrain
@@ -69,7 +75,7 @@ def specialist_config(terrain: str, *, episode_length, target_distance, num_iter
     Targets lie ahead or behind along the course; the robot spawns facing along it (+-0.5 rad) and
     the target heading is the course direction (+-0.3 rad).
     """
-    if "velocity" in [v.strip() for v in variants.split(",")]:
+    if "velocity" in variant_names(variants):
         raise ValueError("the 'velocity' variant (w/o navigation) is the generalist's ablation, "
                          "configs/se.py:velocity; the specialists' rewards are navigation terms")
     config = generalist_ppo(base_config("navigation"))

@@ -163,6 +163,12 @@ def crossing_report(along: np.ndarray, acting: np.ndarray, fell: np.ndarray, rea
     return report
 
 
+def last_steps(mask: np.ndarray) -> np.ndarray:
+    """[B] each robot's last step of a first-episode mask [T, B] (its steps form a prefix; 0 if
+    it has none)."""
+    return np.maximum(mask.sum(axis=0) - 1, 0)
+
+
 def returns_report(sums: dict, acting: np.ndarray, reached: np.ndarray) -> dict:
     """Each reward term's sum over the first episode, mean over all robots, over those that
     reached the target and over the rest, and the total (`return`).
@@ -172,7 +178,7 @@ def returns_report(sums: dict, acting: np.ndarray, reached: np.ndarray) -> dict:
     acting step: the scan stops one step before the time-out, so a survivor's last step is left out
     (one control step of each term).
     """
-    last = np.maximum(acting.sum(axis=0) - 1, 0)
+    last = last_steps(acting)
     robots = np.arange(acting.shape[1])
     per_robot = {name: value[last, robots] for name, value in sums.items()}
     per_robot["return"] = sum(per_robot.values())
@@ -186,8 +192,7 @@ def returns_report(sums: dict, acting: np.ndarray, reached: np.ndarray) -> dict:
 def last_live_positions(xy: np.ndarray, alive: np.ndarray) -> np.ndarray:
     """[B, 2] each robot's base position at its first episode's last live step (`xy` [T, B, 2],
     `alive` [T, B])."""
-    last = np.maximum(alive.sum(axis=0) - 1, 0)
-    return xy[last, np.arange(xy.shape[1])]
+    return xy[last_steps(alive), np.arange(xy.shape[1])]
 
 
 def target_report(xy: np.ndarray, alive: np.ndarray, target: np.ndarray, radius: float,
@@ -237,7 +242,7 @@ def turn_report(xy: np.ndarray, alive: np.ndarray, target: np.ndarray, heading_e
     arrived = within.any(axis=0)
     robots = np.arange(xy.shape[1])
     turn = np.abs(heading_error[np.argmax(within, axis=0), robots])
-    final_turn = np.abs(heading_error[np.maximum(alive.sum(axis=0) - 1, 0), robots])
+    final_turn = np.abs(heading_error[last_steps(alive), robots])
     report = {"never_within": int((~arrived).sum())}
     for low, high in zip(TURN_BINS[:-1], TURN_BINS[1:]):
         mine = arrived & (turn >= low) & (turn < high)

@@ -95,10 +95,11 @@ def test_the_generalist_config_holds_its_measured_departures_in_every_variant():
         assert specialist.ppo.discount == 0.995 and specialist.ppo.entropy_coef == 0.0
         assert specialist.env.rewards.move_in_direction.iterations == 150
     # Stones-2Rows' measured departures (configs/s2.py); Balance-Beams keeps the paper's.
-    assert s2.get_config().env.curriculum.review_fraction == 0.3
-    assert s2.get_config().rnd.pays_after_arrival is False
-    assert bb.get_config().env.curriculum.review_fraction == 0.0
-    assert bb.get_config().rnd.pays_after_arrival is True
+    s2_config, bb_config = s2.get_config(), bb.get_config()
+    assert s2_config.env.curriculum.review_fraction == 0.3
+    assert s2_config.rnd.pays_after_arrival is False
+    assert bb_config.env.curriculum.review_fraction == 0.0
+    assert bb_config.rnd.pays_after_arrival is True
     assert se.get_config("velocity").rnd.pays_after_arrival is True  # no target to arrive at
     with pytest.raises(ValueError, match="'velocity' variant .* generalist's ablation"):
         s2.get_config("tiny,velocity")
