@@ -52,6 +52,7 @@ from mujoco import mjx
 from ml_collections import config_dict
 
 import envs
+from agents import networks
 from envs import anymal_d
 
 
@@ -365,6 +366,7 @@ def main(argv=None):
         "terrain": f"{config.terrain.name} grid {env.grid.heights.shape}, "
                    f"{config.terrain.resolution} m",
         "sim": config.sim.to_dict(), "overrides": args.set, "action_noise": args.action_noise,
+        "compute_dtype": networks.resolve_compute_dtype(train_config.ppo.compute_dtype),
         "results": []}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     if args.profile:

@@ -12,6 +12,11 @@ from ml_collections import config_dict
 
 ACTIVATIONS = {"elu": linen.elu, "relu": linen.relu, "swish": linen.swish, "tanh": linen.tanh}
 COMPUTE_DTYPES = {"float32": jnp.float32, "bfloat16": jnp.bfloat16}
+# "auto": bfloat16 where matrix units make it pay, float32 on the CPU, which has none. On an H100
+# bfloat16 took 14 % off a training iteration at 8192 robots, and a Balance-Beams resume learnt as
+# with float32 (the same KL, clip fraction and action std per update); on 2 CPU cores the
+# learning step ran 0.86x as fast (results/compute_dtype.md).
+AUTO_COMPUTE_DTYPE = {"cpu": "float32"}
 # The actor's output params in Brax's PPO network layout (`noise_std_type="scalar"`): the Dense
 # layer that outputs the Gaussian mean and the state-independent std. Both stay float32 under a
 # bfloat16 `compute_dtype`, as does the critic's last layer.
@@ -28,15 +33,13 @@ def make_ppo_networks(observation_size: int, action_size: int,
     `config.compute_dtype` "bfloat16" runs the hidden layers in bfloat16 (the normalized
     observations and those layers' params cast on the way in, so their gradients reach the
     float32 params); the output layers stay in float32, so the action mean, its std and the
-    value come out in float32. Params, optimizer and checkpoints are float32 either way.
+    value come out in float32. Params, optimizer and checkpoints are float32 either way; "auto"
+    is `resolve_compute_dtype`'s choice for JAX's default backend.
     """
     if config.activation not in ACTIVATIONS:
         raise ValueError(f"unknown activation {config.activation!r}; expected one of "
                          f"{sorted(ACTIVATIONS)}")
-    if config.compute_dtype not in COMPUTE_DTYPES:
-        raise ValueError(f"ppo.compute_dtype must be one of {sorted(COMPUTE_DTYPES)}, got "
-                         f"{config.compute_dtype!r}")
-    dtype = COMPUTE_DTYPES[config.compute_dtype]
+    dtype = COMPUTE_DTYPES[resolve_compute_dtype(config.compute_dtype)]
 
     def normalize(obs, statistics):
         return running_statistics.normalize(obs, statistics).astype(dtype)
@@ -55,6 +58,17 @@ def make_ppo_networks(observation_size: int, action_size: int,
         policy_network=_hidden_layers_in(nets.policy_network, dtype,
                                          (POLICY_MEAN_LAYER, POLICY_STD)),
         value_network=_hidden_layers_in(nets.value_network, dtype, (value_output,)))
+
+
+def resolve_compute_dtype(name: str, backend: str | None = None) -> str:
+    """`ppo.compute_dtype` as a key of COMPUTE_DTYPES: "auto" becomes float32 on the CPU and
+    bfloat16 on other backends (`backend`, by default JAX's default backend)."""
+    if name == "auto":
+        return AUTO_COMPUTE_DTYPE.get(backend or jax.default_backend(), "bfloat16")
+    if name not in COMPUTE_DTYPES:
+        raise ValueError(f"ppo.compute_dtype must be one of {sorted(COMPUTE_DTYPES) + ['auto']}, "
+                         f"got {name!r}")
+    return name
 
 
 def _hidden_layers_in(network: brax_networks.FeedForwardNetwork, dtype,

@@ -70,8 +70,8 @@ def default_config() -> config_dict.ConfigDict:
                  matmul_precision="default",
                  # "bfloat16": the actor's and critic's hidden layers, in the rollout and the
                  # learning step, run in bfloat16; output layers, params and optimizer stay
-                 # float32 (agents/networks.py).
-                 compute_dtype="float32"),
+                 # float32. "auto": bfloat16 on a GPU, float32 on the CPU (agents/networks.py).
+                 compute_dtype="auto"),
         rnd=dict(enabled=True, predictor_hidden_sizes=(128, 128), target_hidden_sizes=(256, 256),
                  output_size=16, reward_weight=1.0, loss_weight=1.0,
                  # False: no curiosity for the rest of an episode once the env's "arrived"

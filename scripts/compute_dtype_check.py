@@ -81,7 +81,7 @@ def main(argv=None) -> dict:
 
     report = {"ckpt": args.ckpt, "terrain": args.terrain, "level": args.level,
               "robots": args.robots, "distance": args.distance, "seed": args.seed,
-              "compute_dtype_trained": config.ppo.compute_dtype,
+              "compute_dtype_reference": networks.resolve_compute_dtype(config.ppo.compute_dtype),
               "platform": jax.default_backend()}
     for name, o in (("observed", obs), ("mirrored", mirrored)):
         report[name] = distortion(outputs(trainer.networks, o), outputs(fast, o))

@@ -232,6 +232,16 @@ def test_bad_trainer_settings_name_the_key():
         ppo.Trainer(env, _toy_config(compute_dtype="float16"))
 
 
+def test_auto_compute_dtype_is_float32_on_the_cpu_and_bfloat16_on_accelerators():
+    assert networks.resolve_compute_dtype("auto") == "float32"  # the suite runs on the CPU
+    assert networks.resolve_compute_dtype("auto", backend="cpu") == "float32"
+    assert networks.resolve_compute_dtype("auto", backend="gpu") == "bfloat16"
+    assert networks.resolve_compute_dtype("auto", backend="tpu") == "bfloat16"
+    assert networks.resolve_compute_dtype("bfloat16", backend="cpu") == "bfloat16"
+    with pytest.raises(ValueError, match=r"ppo.compute_dtype must be one of .*'auto'.*'fp16'"):
+        networks.resolve_compute_dtype("fp16")
+
+
 def test_bfloat16_hidden_layers_give_float32_outputs_and_gradients_near_float32s():
     """The same params through the float32 and the bfloat16 networks: float32 outputs that agree
     to bfloat16's precision, and float32 gradients for every param that point the same way."""

@@ -56,7 +56,8 @@ def test_tiny_generalist_trains_logs_checkpoints_and_resumes(tiny_generalist):
     steps_per_iteration = config.ppo.num_envs * config.ppo.unroll_length
     assert more[0] == (f"resumed {workdir / 'checkpoints'} at iteration 3 "
                        f"({3 * steps_per_iteration / 1e6:.2f}M env-steps)")
-    assert more[1] == "training on 2 cpu device(s), 4 envs each"  # conftest's fake devices
+    # conftest's fake devices; "auto" is float32 on the CPU
+    assert more[1] == "training on 2 cpu device(s), 4 envs each, hidden layers in float32"
     assert more[2].split(" |")[0] == "it 4/6" and more[3].startswith("time limit")
     assert more[2].endswith("ETA 0m00s (time limit)")  # the limit ends it before iteration 6
     assert "4" in {p.name for p in (workdir / "checkpoints").iterdir()}
