@@ -10,7 +10,7 @@ writes three files into `--out` (created if missing; an earlier export there is 
 * `policy.json`: what a robot-side implementation needs besides the weights: the observation layout
   (names, sizes, offsets, units, the height scan's grid) and clip, the activation, the action's
   joint order, default pose, scale and clip, the PD gains and the control period, and where the
-  policy came from (checkpoint, iteration, env-steps).
+  policy came from (checkpoint, iteration, env-steps, the dtype its hidden layers trained in).
 * `policy.stablehlo`: the same function, `obs [B, O] float32 -> action [B, A] float32` for any
   batch size B, serialized by `jax.export` (StableHLO); `jax.export.deserialize(bytes).call(obs)`
   runs it on any JAX backend, and StableHLO converts to other runtimes (IREE, TF, ...).
@@ -89,7 +89,11 @@ def policy_spec(config, meta: dict, step: int, ckpt_dir: str) -> dict:
         "format": FORMAT,
         "source": dict(checkpoint=str(ckpt_dir), iteration=int(step),
                        env_steps=meta.get("env_steps"), env_name=meta["config"]["env_name"],
-                       terrain=env.terrain.name),
+                       terrain=env.terrain.name,
+                       # The export computes in float32; a bfloat16-trained actor's float32 twin
+                       # differs from it by ~5 % of one PPO update's KL (results/compute_dtype.md).
+                       hidden_layers_trained_in=meta.get("compute_dtype") or
+                       meta["config"]["ppo"].get("compute_dtype", "float32")),
         "observation": dict(
             size=offset, layout=layout, clip=navigation.OBS_CLIP,
             height_scan=dict(shape=list(scan.SCAN_SHAPE), spacing=scan.SCAN_SPACING,

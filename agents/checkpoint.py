@@ -17,6 +17,8 @@ import numpy as np
 import orbax.checkpoint as ocp
 from ml_collections import config_dict
 
+from agents import networks
+
 SHAPE_KEYS = ("observation_size", "action_size", "policy_hidden_sizes", "value_hidden_sizes")
 # The training state's layout. 1 (before 2026-12-14 evening): the state also held an int32
 # `env_steps` counter (dropped: it overflowed past 2.1 B env-steps).
@@ -24,10 +26,13 @@ FORMAT = 2
 
 
 def meta_of(config: config_dict.ConfigDict, observation_size: int, action_size: int) -> dict:
+    """The meta saved with each step. `compute_dtype` is the dtype the hidden layers ran in here,
+    `ppo.compute_dtype` resolved: an "auto" config does not say which it was."""
     return {"config": json.loads(config.to_json()), "observation_size": int(observation_size),
             "action_size": int(action_size),
             "policy_hidden_sizes": list(config.ppo.policy_hidden_sizes),
-            "value_hidden_sizes": list(config.ppo.value_hidden_sizes), "format": FORMAT}
+            "value_hidden_sizes": list(config.ppo.value_hidden_sizes), "format": FORMAT,
+            "compute_dtype": networks.resolve_compute_dtype(config.ppo.compute_dtype)}
 
 
 def manager(directory: str | pathlib.Path, max_to_keep: int = 3) -> ocp.CheckpointManager:

@@ -22,7 +22,7 @@ from absl import logging as absl_logging
 from ml_collections import config_dict
 
 import envs
-from agents import checkpoint, networks, parallel
+from agents import checkpoint, parallel
 from agents.ppo import Trainer
 from envs import curriculum
 
@@ -236,8 +236,7 @@ def run(config: config_dict.ConfigDict, workdir: str | pathlib.Path, init: str |
         env_steps = 0
 
     log(f"training on {mesh.size} {mesh.devices.flat[0].platform} device(s), "
-        f"{config.ppo.num_envs // mesh.size} envs each, hidden layers in "
-        f"{networks.resolve_compute_dtype(config.ppo.compute_dtype)}")
+        f"{config.ppo.num_envs // mesh.size} envs each, hidden layers in {meta['compute_dtype']}")
     writer = _tensorboard(workdir) if main_process else None
     metrics_file = open(workdir / "metrics.jsonl", "a") if main_process else None
     total = config.run.num_iterations

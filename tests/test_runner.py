@@ -65,6 +65,7 @@ def test_tiny_generalist_trains_logs_checkpoints_and_resumes(tiny_generalist):
     records = [json.loads(line) for line in (workdir / "metrics.jsonl").read_text().splitlines()]
     assert records[-1]["env_steps"] == 4 * steps_per_iteration
     assert checkpoint.read_meta(workdir / "checkpoints", 4)[1]["env_steps"] == 4 * steps_per_iteration
+    assert checkpoint.read_meta(workdir / "checkpoints", 4)[1]["compute_dtype"] == "float32"
     config.run.update(num_iterations=8, time_limit_minutes=0.0)  # stopped by SIGTERM: saves
 
     def stop_after_five(line):
@@ -492,6 +493,7 @@ def test_an_exported_policy_acts_like_the_checkpoint_without_the_project(tiny_ge
     assert len(spec["observation"]["height_scan"]["points"]) == dict(navigation.LAYOUT)["height_scan"]
     assert spec["action"]["joint_names"] == list(anymal_d.JOINT_NAMES)
     assert spec["source"]["iteration"] == checkpoint.read_meta(ckpt)[0]
+    assert spec["source"]["hidden_layers_trained_in"] == "float32"
     # An export is never overwritten, and a failed export leaves nothing behind.
     before = {p.name: p.read_bytes() for p in out.iterdir()}
     with pytest.raises(FileExistsError, match="never overwritten"):
