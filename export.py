@@ -90,8 +90,8 @@ def policy_spec(config, meta: dict, step: int, ckpt_dir: str) -> dict:
         "source": dict(checkpoint=str(ckpt_dir), iteration=int(step),
                        env_steps=meta.get("env_steps"), env_name=meta["config"]["env_name"],
                        terrain=env.terrain.name,
-                       # The export computes in float32; a bfloat16-trained actor's float32 twin
-                       # differs from it by ~5 % of one PPO update's KL (results/compute_dtype.md).
+                       # The export computes in float32; on checkpoint 3816 bfloat16 and float32
+                       # differed by ~5 % of one PPO update's KL (results/compute_dtype.md).
                        hidden_layers_trained_in=meta.get("compute_dtype") or
                        meta["config"]["ppo"].get("compute_dtype", "float32")),
         "observation": dict(
