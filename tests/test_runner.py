@@ -93,11 +93,11 @@ def test_the_generalist_config_holds_its_measured_departures_in_every_variant():
         assert config.ppo.discount == 0.995 and config.ppo.entropy_coef == 0.0
         assert config.rnd.pays_after_arrival is False
     assert table.move_in_direction.iterations == 150  # the paper's, kept for the specialists
-    for specialist in (s2.get_config(), bb.get_config()):  # finetune the generalist's critic
+    s2_config, bb_config = s2.get_config(), bb.get_config()
+    for specialist in (s2_config, bb_config):  # finetune the generalist's critic
         assert specialist.ppo.discount == 0.995 and specialist.ppo.entropy_coef == 0.0
         assert specialist.env.rewards.move_in_direction.iterations == 150
     # Stones-2Rows' measured departures (configs/s2.py); Balance-Beams keeps the paper's.
-    s2_config, bb_config = s2.get_config(), bb.get_config()
     assert s2_config.env.curriculum.review_fraction == 0.3
     assert s2_config.rnd.pays_after_arrival is False
     assert bb_config.env.curriculum.review_fraction == 0.0
