@@ -93,3 +93,21 @@ def s2_bb_rewards(rewards: config_dict.ConfigDict) -> None:
     rewards.heading_tracking.update(weight=12.0, radius=2.5, duration=4.0)
     rewards.aggressive_motion.weight = -5.0
     rewards.stand_pose.weight = -5.0
+
+
+def keep_the_lower_levels(config: config_dict.ConfigDict) -> None:
+    """Two measured departures for specialists resumed past their first hundreds of iterations.
+
+    - review episodes (`env.curriculum.review_fraction=0.3`): 30 % of the episodes are played on a
+      band drawn from 0 to the robot's frontier. Without them the paper's relaxed curriculum moved
+      every robot to the upper levels and the lower ones were lost: Stones-2Rows 451-691 spent not
+      one episode on level 0 and fell from 0.265 to 0.130 there (results/s2ab_h100.md);
+      Balance-Beams 800-1209 played 0.13 % of its episodes on levels 0-2, and its 1209 crossed
+      none of 200 level-0 trials, where the run beside it with both departures crossed 0.505
+      (results/rev_h200.md);
+    - no curiosity after arrival (`rnd.pays_after_arrival=False`, as the generalist's): with it,
+      review episodes alone kept 21 % of the level-0 robots at the target, with this 37 %
+      (results/s2_pace_cpu.md).
+    """
+    config.env.curriculum.review_fraction = 0.3
+    config.rnd.pays_after_arrival = False

@@ -97,11 +97,13 @@ def test_the_generalist_config_holds_its_measured_departures_in_every_variant():
     for specialist in (s2_config, bb_config):  # finetune the generalist's critic
         assert specialist.ppo.discount == 0.995 and specialist.ppo.entropy_coef == 0.0
         assert specialist.env.rewards.move_in_direction.iterations == 150
-    # Stones-2Rows' measured departures (configs/s2.py); Balance-Beams keeps the paper's.
-    assert s2_config.env.curriculum.review_fraction == 0.3
-    assert s2_config.rnd.pays_after_arrival is False
-    assert bb_config.env.curriculum.review_fraction == 0.0
-    assert bb_config.rnd.pays_after_arrival is True
+    # The measured departures of Stones-2Rows and Balance-Beams (configs/common.py); Stepping-Beams
+    # keeps the paper's.
+    for specialist in (s2_config, bb_config):
+        assert specialist.env.curriculum.review_fraction == 0.3
+        assert specialist.rnd.pays_after_arrival is False
+    assert sb.get_config().env.curriculum.review_fraction == 0.0
+    assert sb.get_config().rnd.pays_after_arrival is True
     assert se.get_config("velocity").rnd.pays_after_arrival is True  # no target to arrive at
     with pytest.raises(ValueError, match="'velocity' variant .* generalist's ablation"):
         s2.get_config("tiny,velocity")
