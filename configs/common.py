@@ -96,7 +96,9 @@ def s2_bb_rewards(rewards: config_dict.ConfigDict) -> None:
 
 
 def keep_the_lower_levels(config: config_dict.ConfigDict) -> None:
-    """Two measured departures for specialists resumed past their first hundreds of iterations.
+    """Two measured departures for the specialists, from their first iteration on. They were
+    measured on runs resumed past their first hundreds of iterations, where the paper's settings
+    lost the lower levels:
 
     - review episodes (`env.curriculum.review_fraction=0.3`): 30 % of the episodes are played on a
       band drawn from 0 to the robot's frontier. Without them the paper's relaxed curriculum moved
