@@ -93,17 +93,16 @@ def test_the_generalist_config_holds_its_measured_departures_in_every_variant():
         assert config.ppo.discount == 0.995 and config.ppo.entropy_coef == 0.0
         assert config.rnd.pays_after_arrival is False
     assert table.move_in_direction.iterations == 150  # the paper's, kept for the specialists
-    s2_config, bb_config = s2.get_config(), bb.get_config()
-    for specialist in (s2_config, bb_config):  # finetune the generalist's critic
+    for specialist in (s2.get_config(), bb.get_config()):
+        # They finetune the generalist's critic, so they keep its PPO settings.
         assert specialist.ppo.discount == 0.995 and specialist.ppo.entropy_coef == 0.0
         assert specialist.env.rewards.move_in_direction.iterations == 150
-    # The measured departures of Stones-2Rows and Balance-Beams (configs/common.py); Stepping-Beams
-    # keeps the paper's.
-    for specialist in (s2_config, bb_config):
+        # The measured departures of Stones-2Rows and Balance-Beams (configs/common.py).
         assert specialist.env.curriculum.review_fraction == 0.3
         assert specialist.rnd.pays_after_arrival is False
-    assert sb.get_config().env.curriculum.review_fraction == 0.0
-    assert sb.get_config().rnd.pays_after_arrival is True
+    sb_config = sb.get_config()  # Stepping-Beams keeps the paper's
+    assert sb_config.env.curriculum.review_fraction == 0.0
+    assert sb_config.rnd.pays_after_arrival is True
     assert se.get_config("velocity").rnd.pays_after_arrival is True  # no target to arrive at
     with pytest.raises(ValueError, match="'velocity' variant .* generalist's ablation"):
         s2.get_config("tiny,velocity")
