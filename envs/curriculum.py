@@ -9,6 +9,11 @@ and send a robot that solved the hardest band to a uniformly random band.
   actions get `random_baseline[band]`, the mean ratio that uniform random actions reach on that band,
   measured by `measure_random_baseline` before training (1.0, "no progress", until measured). A
   robot is demoted when its ratio is at least that; otherwise it stays on its band until it succeeds.
+  `demotion_margin` (0 in the paper) asks it to beat random actions by that much: it is demoted
+  when its ratio is at least `random_baseline[band] - demotion_margin`. With the paper's 0, a
+  Balance-Beams robot that closes 2 % of its distance stays on its band: over 1208-1454, 56 % of the
+  episodes were played on level 7, where none succeeded, at a ratio of 0.836 against random
+  actions' 0.987, and levels 3-6 were lost (results/rev4_h100.md).
 * `standard` (Rudin et al. 2022, the paper's "w/o curriculum" ablation): demote whenever the robot did
   not reach its target.
 * `fixed`: robots stay on their band (evaluation on given levels).
@@ -35,7 +40,7 @@ MODES = ("relaxed", "standard", "fixed")
 
 def next_band(band: jax.Array, success: jax.Array, distance_ratio: jax.Array,
               random_baseline: jax.Array, rng: jax.Array, *, num_bands: int,
-              mode: str) -> jax.Array:
+              mode: str, demotion_margin: float = 0.0) -> jax.Array:
     """The band of a robot's next episode.
 
     Args:
@@ -45,12 +50,14 @@ def next_band(band: jax.Array, success: jax.Array, distance_ratio: jax.Array,
       random_baseline: float [num_bands] the ratio random actions reach per band.
       rng: key for the random band after solving the hardest one.
       num_bands: number of bands.
-      mode: "relaxed" or "standard".
+      mode: "relaxed", "standard" or "fixed".
+      demotion_margin: "relaxed" demotes a failed robot whose ratio is at least
+        `random_baseline[band] - demotion_margin`.
     """
     if mode == "fixed":
         return band
     if mode == "relaxed":
-        demote = (~success) & (distance_ratio >= random_baseline[band])
+        demote = (~success) & (distance_ratio >= random_baseline[band] - demotion_margin)
     elif mode == "standard":
         demote = ~success
     else:

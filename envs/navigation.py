@@ -74,8 +74,10 @@ def default_config() -> config_dict.ConfigDict:
                    joint_vel=1.5, height_scan=0.1),
         randomize=randomize.default_config(),
         rewards=rewards.default_config(),
-        # review_fraction: the share of episodes played below the frontier (envs/curriculum.py).
-        curriculum=dict(mode="relaxed", initial_max_band=1, review_fraction=0.0),
+        # review_fraction: the share of episodes played below the frontier; demotion_margin: how
+        # much better than random actions a robot must do to stay on its band (envs/curriculum.py).
+        curriculum=dict(mode="relaxed", initial_max_band=1, review_fraction=0.0,
+                        demotion_margin=0.0),
     ))
 
 
@@ -134,6 +136,9 @@ class NavigationEnv(Env):
         if not 0.0 <= config.curriculum.review_fraction < 1.0:
             raise ValueError("curriculum.review_fraction must be in [0, 1), got "
                              f"{config.curriculum.review_fraction!r}")
+        if not 0.0 <= config.curriculum.demotion_margin < 1.0:
+            raise ValueError("curriculum.demotion_margin must be in [0, 1), got "
+                             f"{config.curriculum.demotion_margin!r}")
         # Evaluation (`fixed`) plays every episode on its given band.
         self._review_fraction = (0.0 if config.curriculum.mode == "fixed"
                                  else float(config.curriculum.review_fraction))
@@ -377,7 +382,8 @@ class NavigationEnv(Env):
 
     def _next_band(self, info, success, progress, rng):
         return curriculum.next_band(info["band"], success, progress, info["random_baseline"], rng,
-                                    num_bands=self.num_bands, mode=self.config.curriculum.mode)
+                                    num_bands=self.num_bands, mode=self.config.curriculum.mode,
+                                    demotion_margin=float(self.config.curriculum.demotion_margin))
 
     def _advance_task(self, info, physical):
         """Task state carried to the next step (nothing for navigation)."""

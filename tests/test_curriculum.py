@@ -25,6 +25,17 @@ def test_relaxed_rule_promotes_on_success_and_demotes_only_below_random():
     assert _next(0, False, 1.0) == 0  # cannot go below band 0
 
 
+def test_demotion_margin_asks_to_beat_random_by_that_much():
+    def nxt(ratio, margin):
+        return int(curriculum.next_band(jnp.array(2), jnp.array(False), jnp.array(ratio), BASELINE,
+                                        KEY, num_bands=4, mode="relaxed", demotion_margin=margin))
+    assert nxt(0.85, 0.0) == 2  # beat random actions (0.97): stays
+    assert nxt(0.85, 0.2) == 1  # but not by 0.2: demoted
+    assert nxt(0.75, 0.2) == 2  # by more than 0.2: stays
+    assert int(curriculum.next_band(jnp.array(2), jnp.array(True), jnp.array(0.9), BASELINE, KEY,
+                                    num_bands=4, mode="relaxed", demotion_margin=0.2)) == 3
+
+
 def test_standard_rule_demotes_every_failure():
     assert _next(2, True, 0.1, "standard") == 3
     assert _next(2, False, 0.5, "standard") == 1

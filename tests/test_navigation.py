@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+
 import jax
 import jax.numpy as jnp
 import mujoco
@@ -88,6 +90,18 @@ def test_curriculum_state_moves_with_the_rule(stones_batch, stones_reset_on_band
         state = step(state, jnp.zeros((4, 12)))
     assert np.all(np.asarray(state.info["band"]) == 0)
     assert np.all(np.asarray(state.info["frontier"]) == 0)
+
+
+def test_the_env_demotes_by_its_configured_margin(stones_env):
+    """`curriculum.demotion_margin` reaches the rule: a failed robot on band 1 that closed 15 % of
+    its distance (ratio 0.85, random actions 0.95) stays with the paper's 0 and is demoted with 0.2."""
+    info = {"band": jnp.array(1, jnp.int32), "random_baseline": jnp.array([0.9, 0.95])}
+    outcome = (jnp.array(False), jnp.array(0.85), jax.random.PRNGKey(0))
+    assert int(stones_env._next_band(info, *outcome)) == 1
+    strict = copy.copy(stones_env)
+    strict.config = copy.deepcopy(stones_env.config)
+    strict.config.curriculum.demotion_margin = 0.2
+    assert int(strict._next_band(info, *outcome)) == 0
 
 
 def test_an_episode_below_the_frontier_leaves_it(stones_batch, stones_reset_on_band):
@@ -225,6 +239,10 @@ def test_bad_configs_name_the_problem():
     config.curriculum.mode = "relaxed"
     config.curriculum.review_fraction = 1.0
     with pytest.raises(ValueError, match=r"review_fraction must be in \[0, 1\), got 1.0"):
+        envs.make("navigation", config)
+    config.curriculum.review_fraction = 0.0
+    config.curriculum.demotion_margin = -0.1
+    with pytest.raises(ValueError, match=r"demotion_margin must be in \[0, 1\), got -0.1"):
         envs.make("navigation", config)
     with pytest.raises(ValueError, match="unknown env 'walk'"):
         envs.make("walk", config)
