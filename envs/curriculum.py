@@ -11,9 +11,9 @@ and send a robot that solved the hardest band to a uniformly random band.
   robot is demoted when its ratio is at least that; otherwise it stays on its band until it succeeds.
   `demotion_margin` (0 in the paper) asks it to beat random actions by that much: it is demoted
   when its ratio is at least `random_baseline[band] - demotion_margin`. With the paper's 0, a
-  Balance-Beams robot that closes 2 % of its distance stays on its band: over 1208-1454, 56 % of the
-  episodes were played on level 7, where none succeeded, at a ratio of 0.836 against random
-  actions' 0.987, and levels 3-6 were lost (results/rev4_h100.md).
+  Balance-Beams robot keeps level 7 by closing more than the 1.3 % of its distance that random
+  actions close there (ratio 0.987): over 1208-1454, 56 % of the episodes were played on level 7,
+  where none succeeded, at a mean ratio of 0.836, and levels 3-6 were lost (results/rev4_h100.md).
 * `standard` (Rudin et al. 2022, the paper's "w/o curriculum" ablation): demote whenever the robot did
   not reach its target.
 * `fixed`: robots stay on their band (evaluation on given levels).
