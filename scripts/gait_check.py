@@ -450,10 +450,11 @@ def _touching_report(mine, alive, dist) -> dict:
                                    if depths.size else [])}
 
 
-def contact_report(env, rows) -> dict:
+def contact_report(env, rows, clearance_step: float = 0.01) -> dict:
     """Per sphere class (feet, knees): share of alive robot-steps touching the terrain, the depths
-    (percentiles 1, 50, 99) and the share of contacts `unreachable` says no terrain can make; the
-    same but the last for the shank capsules where they collide (`sim.shank_collision`)."""
+    (percentiles 1, 50, 99) and the share of contacts `unreachable` says no terrain can make (its
+    disk sampled every `clearance_step` m); the same but the last for the shank capsules where they
+    collide (`sim.shank_collision`)."""
     model, report = env.mj_model, {}
     alive = np.asarray(rows["acting"])
     dist = np.asarray(rows["contact_dist"])  # [T, B, C]
@@ -469,7 +470,7 @@ def contact_report(env, rows) -> dict:
         centres = np.take_along_axis(np.asarray(rows["sphere_xpos"][name]),  # [T, B, C, 3]
                                      leg[contact_geom][..., None], axis=2)
         radius = float(model.geom_size[ids[0], 0])
-        none = np.asarray(unreachable(env.hmap, jnp.asarray(centres), radius))
+        none = np.asarray(unreachable(env.hmap, jnp.asarray(centres), radius, clearance_step))
         report[name] = {**_touching_report(mine, alive, dist),
                         "unreachable": float(none[mine].mean()) if mine.any() else 0.0}
     return report
@@ -494,6 +495,9 @@ def main(argv=None):
                              "fell before it or stayed")
     parser.add_argument("--contacts", action="store_true",
                         help="also report the feet's, knees' (and shanks') terrain contacts")
+    parser.add_argument("--clearance-step", type=float, default=0.01, metavar="M",
+                        help="--contacts: sample each sphere's disk every M metres for `unreachable` "
+                             "(memory grows as 1/M^2)")
     parser.add_argument("--steps", action="store_true",
                         help="also report the footsteps: duty factor, step length, apex, slip")
     parser.add_argument("--curiosity", action="store_true",
@@ -506,6 +510,8 @@ def main(argv=None):
     parser.add_argument("--moved", type=float, nargs="+", default=[0.0, 0.5, 1.0, 2.0, 4.0],
                         help="target distances (m, straight ahead) the critic is asked about")
     args = parser.parse_args(argv)
+    if args.clearance_step <= 0:
+        parser.error(f"--clearance-step must be positive, got {args.clearance_step}")
     config, trainer, training = evaluate.load_training(args.ckpt)
     if args.std_scale != 1.0:
         if not args.sampled:
@@ -605,7 +611,7 @@ def main(argv=None):
                                              jax.random.PRNGKey(args.seed + 1),
                                              float(config.ppo.clip_epsilon))
     if args.contacts:
-        report["contacts"] = contact_report(env, rows)
+        report["contacts"] = contact_report(env, rows, args.clearance_step)
     if args.steps:
         report["footsteps"] = footstep_report(np.asarray(rows["feet_xyz"]),
                                               np.asarray(rows["feet_clearance"]),

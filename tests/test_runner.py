@@ -361,6 +361,16 @@ def test_a_loaded_policy_samples_only_when_asked_and_the_gait_check_diagnostics(
                                   [True, False, False, True])
     np.testing.assert_allclose(np.asarray(gait_check.clearance(hmap, centres[:2], 0.06)),
                                [0.01, -0.01], atol=1e-6)
+    # A disk whose rim just reaches a stone's corner (x, y >= 0.12 m): sampled every 1 cm the
+    # highest point found is on the corner cell's slope (0.4375 m), every 2.5 mm the stone top.
+    corner = np.zeros((11, 11), np.float32)
+    corner[6:, 6:] = 0.5
+    corner_map = terrain_scan.HeightMap(jnp.asarray(corner), jnp.zeros(2), 0.02)
+    rim = jnp.array([[0.0825, 0.0825, 0.525]])
+    np.testing.assert_allclose(np.asarray(gait_check.clearance(corner_map, rim, 0.055)), [0.0325],
+                               atol=1e-6)
+    np.testing.assert_allclose(np.asarray(gait_check.clearance(corner_map, rim, 0.055, 0.0025)),
+                               [-0.03], atol=1e-6)
     # Footsteps, dt 0.1 s: robot 0's first foot swings twice (0.3 m and 0.08 m, apexes 5 and 2 cm,
     # 0.2 and 0.1 s) and slides 2 cm in one stance step; its other feet stand. Robot 1 dies after
     # 3 steps in the middle of a swing, which does not count.
