@@ -3,7 +3,7 @@
     python scripts/gait_check.py --ckpt DIR [--terrain stones_everywhere] [--level 0] [--robots 32]
                                  [--distance 3] [--set KEY=VALUE] [--sampled [--std-scale K]]
                                  [--hide-pits] [--critic] [--symmetry] [--gaps] [--crossing]
-                                 [--contacts] [--steps] [--curiosity] [--returns]
+                                 [--contacts [--clearance-step M]] [--steps] [--curiosity] [--returns]
                                  [--stand-at-target]
 
 One episode per robot, as `evaluate.py` runs them (deterministic policy, noise and physics
@@ -48,7 +48,8 @@ it does not, a policy that stops at gaps is the rational answer to its rewards.
 `--contacts` reports the terrain contacts of the feet and the knee spheres (and of the shank capsules
 where `sim.shank_collision` is on, without the last figure): the share of robot-steps
 with one, their depths, and the share of them that no terrain point can make: the sphere's lowest
-point above the highest terrain under its disk (heights sampled every 1 cm). MJX's own collider
+point above the highest terrain under its disk (heights sampled every 1 cm, or every
+`--clearance-step` m). MJX's own collider
 (`--set sim.sphere_heightfield=mjx`) makes such contacts by the edges of stones.
 
 `--steps` reports the footsteps (`footstep_report`): duty factor, touchdowns per foot and second,
