@@ -3,8 +3,8 @@
     python scripts/gait_check.py --ckpt DIR [--terrain stones_everywhere] [--level 0] [--robots 32]
                                  [--distance 3] [--set KEY=VALUE] [--sampled [--std-scale K]]
                                  [--hide-pits] [--critic] [--symmetry] [--gaps] [--crossing]
-                                 [--contacts [--clearance-step M]] [--steps] [--curiosity] [--returns]
-                                 [--stand-at-target]
+                                 [--contacts [--clearance-step M]] [--steps] [--curiosity]
+                                 [--returns] [--stand-at-target]
 
 One episode per robot, as `evaluate.py` runs them (deterministic policy, noise and physics
 randomization on, pushes off), on one tile of `--terrain` (or flat ground, `flat`, to tell the gait
