@@ -133,12 +133,10 @@ class NavigationEnv(Env):
         if config.curriculum.mode not in self.curriculum_modes:
             raise ValueError(f"curriculum.mode {config.curriculum.mode!r} is not one of "
                              f"{self.curriculum_modes}")
-        if not 0.0 <= config.curriculum.review_fraction < 1.0:
-            raise ValueError("curriculum.review_fraction must be in [0, 1), got "
-                             f"{config.curriculum.review_fraction!r}")
-        if not 0.0 <= config.curriculum.demotion_margin < 1.0:
-            raise ValueError("curriculum.demotion_margin must be in [0, 1), got "
-                             f"{config.curriculum.demotion_margin!r}")
+        for key in ("review_fraction", "demotion_margin"):
+            if not 0.0 <= config.curriculum[key] < 1.0:
+                raise ValueError(f"curriculum.{key} must be in [0, 1), got "
+                                 f"{config.curriculum[key]!r}")
         # Evaluation (`fixed`) plays every episode on its given band.
         self._review_fraction = (0.0 if config.curriculum.mode == "fixed"
                                  else float(config.curriculum.review_fraction))
