@@ -365,7 +365,11 @@ def symmetry_report(trainer, training, env, obs, rng, clip_epsilon: float) -> di
     return jax.tree_util.tree_map(float, jax.device_get(per_mirror(obs, rng)))
 
 
-def clearance(hmap, centres: jax.Array, radius: float, step: float = 0.01) -> jax.Array:
+# m between the terrain heights `clearance` samples under a sphere's disk (`--clearance-step`).
+CLEARANCE_STEP = 0.01
+
+
+def clearance(hmap, centres: jax.Array, radius: float, step: float = CLEARANCE_STEP) -> jax.Array:
     """[...] m: the lowest point of spheres of `radius` at `centres` [..., 3] above the highest
     terrain under their disk (heights sampled every `step`); <= 0 where they touch it."""
     ticks = np.arange(-radius, radius + 1e-9, step)
@@ -375,7 +379,8 @@ def clearance(hmap, centres: jax.Array, radius: float, step: float = 0.01) -> ja
     return centres[..., 2] - radius - highest
 
 
-def unreachable(hmap, centres: jax.Array, radius: float, step: float = 0.01) -> jax.Array:
+def unreachable(hmap, centres: jax.Array, radius: float,
+                step: float = CLEARANCE_STEP) -> jax.Array:
     """[...] bool: spheres that no terrain point under them can touch (`clearance` > 1 mm)."""
     return clearance(hmap, centres, radius, step) > 1e-3
 
@@ -451,7 +456,7 @@ def _touching_report(mine, alive, dist) -> dict:
                                    if depths.size else [])}
 
 
-def contact_report(env, rows, clearance_step: float = 0.01) -> dict:
+def contact_report(env, rows, clearance_step: float = CLEARANCE_STEP) -> dict:
     """Per sphere class (feet, knees): share of alive robot-steps touching the terrain, the depths
     (percentiles 1, 50, 99) and the share of contacts `unreachable` says no terrain can make (its
     disk sampled every `clearance_step` m); the same but the last for the shank capsules where they
@@ -496,7 +501,7 @@ def main(argv=None):
                              "fell before it or stayed")
     parser.add_argument("--contacts", action="store_true",
                         help="also report the feet's, knees' (and shanks') terrain contacts")
-    parser.add_argument("--clearance-step", type=float, default=0.01, metavar="M",
+    parser.add_argument("--clearance-step", type=float, default=CLEARANCE_STEP, metavar="M",
                         help="--contacts: sample each sphere's disk every M metres for `unreachable` "
                              "(memory grows as 1/M^2)")
     parser.add_argument("--steps", action="store_true",
