@@ -3,7 +3,7 @@
     python scripts/gait_check.py --ckpt DIR [--terrain stones_everywhere] [--level 0] [--robots 32]
                                  [--distance 3] [--set KEY=VALUE] [--sampled [--std-scale K]]
                                  [--hide-pits] [--critic] [--symmetry] [--gaps] [--crossing]
-                                 [--contacts [--clearance-step M]] [--steps] [--curiosity]
+                                 [--contacts] [--steps] [--curiosity]
                                  [--returns] [--stand-at-target]
 
 One episode per robot, as `evaluate.py` runs them (deterministic policy, noise and physics
@@ -46,11 +46,11 @@ crossing and stayed, with each group's mean return: does crossing pay, as the po
 it does not, a policy that stops at gaps is the rational answer to its rewards.
 
 `--contacts` reports the terrain contacts of the feet and the knee spheres (and of the shank capsules
-where `sim.shank_collision` is on, without the last figure): the share of robot-steps
-with one, their depths, and the share of them that no terrain point can make: the sphere's lowest
-point above the highest terrain under its disk (heights sampled every 1 cm, or every
-`--clearance-step` m). MJX's own collider
-(`--set sim.sphere_heightfield=mjx`) makes such contacts by the edges of stones.
+where `sim.shank_collision` is on, without the last figure): the share of robot-steps with one,
+their depths, the share of them on a stone's side rather than its top (the contact normal more
+than 60 degrees from vertical: a foot that missed a stone and leans on its wall), and the share
+that no terrain can make (the sphere more than 1 mm from the surface's triangles). MJX's own
+collider (`--set sim.sphere_heightfield=mjx`) makes such contacts by the edges of stones.
 
 `--steps` reports the footsteps (`footstep_report`): duty factor, touchdowns per foot and second,
 step length, swing apex and time, and slip in stance. A gait whose steps are shorter than a gap
@@ -88,7 +88,7 @@ import bench  # noqa: E402
 import envs  # noqa: E402
 import evaluate  # noqa: E402
 from agents import augment, networks  # noqa: E402
-from envs import anymal_d, navigation  # noqa: E402
+from envs import anymal_d, hfield_contacts, navigation  # noqa: E402
 from terrains import scan as terrain_scan  # noqa: E402
 from terrains import tiles  # noqa: E402
 
@@ -365,27 +365,52 @@ def symmetry_report(trainer, training, env, obs, rng, clip_epsilon: float) -> di
     return jax.tree_util.tree_map(float, jax.device_get(per_mirror(obs, rng)))
 
 
-# m between the terrain heights `clearance` samples under a sphere's disk (`--clearance-step`).
-CLEARANCE_STEP = 0.01
+def clearance(hmap, centres: jax.Array, radius: float) -> jax.Array:
+    """[...] m: the gap between spheres of `radius` at `centres` [..., 3] and the terrain's surface
+    (MuJoCo's two triangles a cell, as `terrains.scan.height_at` takes them) over the cells under
+    their disk; < 0 where they penetrate it, -radius where the centre is under it.
+
+    The distance is the sphere collider's (`envs.hfield_contacts`), to the closest point of any
+    triangle, not the height under the sphere: the 2 cm cell between a stone and a pit is a wall
+    1 m high, and a foot that leans on it from beside touches it with a horizontal normal while
+    the heights under its disk, wherever sampled, stay far below it."""
+    shape = centres.shape[:-1]
+    centres = centres.reshape(-1, 3)
+    nrow, ncol = hmap.heights.shape
+    cells = int(np.ceil(2 * radius / hmap.resolution)) + 1  # per axis, enough for any centre
+    ticks = jnp.arange(cells)
+    first = jnp.floor((centres[:, :2] - radius - hmap.origin) / hmap.resolution).astype(jnp.int32)
+    col = jnp.clip(first[:, 0, None, None] + ticks[None, None, :], 0, ncol - 2)  # [N, 1, cells]
+    row = jnp.clip(first[:, 1, None, None] + ticks[None, :, None], 0, nrow - 2)  # [N, cells, 1]
+    col, row = jnp.broadcast_arrays(col, row)
+    col, row = col.reshape(col.shape[0], -1), row.reshape(row.shape[0], -1)  # [N, cells^2]
+
+    def vertex(dc, dr):
+        return jnp.stack([hmap.origin[0] + (col + dc) * hmap.resolution,
+                          hmap.origin[1] + (row + dr) * hmap.resolution,
+                          hmap.heights[row + dr, col + dc]], axis=-1)
+
+    v00, v10, v01, v11 = vertex(0, 0), vertex(1, 0), vertex(0, 1), vertex(1, 1)
+    triangles = jnp.concatenate([jnp.stack([v00, v11, v01], axis=2),
+                                 jnp.stack([v00, v10, v11], axis=2)], axis=1)  # [N, 2c^2, 3, 3]
+    closest = jax.vmap(hfield_contacts.closest_point_on_triangle)(
+        centres, triangles[:, :, 0], triangles[:, :, 1], triangles[:, :, 2])
+    distance = jnp.min(jnp.linalg.norm(closest - centres[:, None], axis=-1), axis=-1)
+    buried = centres[:, 2] < terrain_scan.height_at(hmap, centres[:, :2])
+    return jnp.where(buried, -radius, distance - radius).reshape(shape)
 
 
-def clearance(hmap, centres: jax.Array, radius: float, step: float = CLEARANCE_STEP) -> jax.Array:
-    """[...] m: the lowest point of spheres of `radius` at `centres` [..., 3] above the highest
-    terrain under their disk (heights sampled every `step`); <= 0 where they touch it."""
-    ticks = np.arange(-radius, radius + 1e-9, step)
-    offsets = np.stack(np.meshgrid(ticks, ticks), axis=-1).reshape(-1, 2)
-    offsets = jnp.asarray(offsets[np.linalg.norm(offsets, axis=1) <= radius], jnp.float32)
-    highest = jnp.max(terrain_scan.height_at(hmap, centres[..., None, :2] + offsets), axis=-1)
-    return centres[..., 2] - radius - highest
+def unreachable(hmap, centres: np.ndarray, radius: float, chunk: int = 4096) -> np.ndarray:
+    """[N] bool: which of N spheres of `radius` at `centres` [N, 3] no terrain can touch (their
+    `clearance` > 1 mm), `chunk` spheres at a time (one compile)."""
+    gap = jax.jit(lambda c: clearance(hmap, c, radius))
+    centres = np.asarray(centres, np.float32)
+    padded = np.concatenate([centres, np.zeros((-len(centres) % chunk, 3), np.float32)])
+    gaps = [np.asarray(gap(jnp.asarray(padded[i:i + chunk]))) for i in range(0, len(padded), chunk)]
+    return (np.concatenate(gaps)[:len(centres)] if gaps else np.zeros(0)) > 1e-3
 
 
-def unreachable(hmap, centres: jax.Array, radius: float,
-                step: float = CLEARANCE_STEP) -> jax.Array:
-    """[...] bool: spheres that no terrain point under them can touch (`clearance` > 1 mm)."""
-    return clearance(hmap, centres, radius, step) > 1e-3
-
-
-# A foot is in stance while its sphere is this close to the terrain under it: MJX's soft contacts
+# A foot is in stance while its sphere is this close to the terrain (`clearance`): MJX's soft contacts
 # let a loaded foot sink a few mm, and a foot lifted more than 1 cm carries no weight.
 STANCE_CLEARANCE = 0.01  # m
 
@@ -456,29 +481,38 @@ def _touching_report(mine, alive, dist) -> dict:
                                    if depths.size else [])}
 
 
-def contact_report(env, rows, clearance_step: float = CLEARANCE_STEP) -> dict:
+# A contact whose normal's upward component is below this (more than 60 degrees from vertical) is
+# on a wall: a stone's side, not its top.
+WALL_NORMAL_Z = 0.5
+
+
+def contact_report(env, rows) -> dict:
     """Per sphere class (feet, knees): share of alive robot-steps touching the terrain, the depths
-    (percentiles 1, 50, 99) and the share of contacts `unreachable` says no terrain can make (its
-    disk sampled every `clearance_step` m); the same but the last for the shank capsules where they
-    collide (`sim.shank_collision`)."""
+    (percentiles 1, 50, 99), the share of contacts on a wall (`WALL_NORMAL_Z`) and the share that
+    `unreachable` says no terrain can make; the same but the last for the shank capsules where
+    they collide (`sim.shank_collision`)."""
     model, report = env.mj_model, {}
     alive = np.asarray(rows["acting"])
     dist = np.asarray(rows["contact_dist"])  # [T, B, C]
     contact_geom = np.asarray(rows["contact_geom"])  # [T, B, C]: the contact's robot geom
+    on_wall = np.asarray(rows["contact_normal_z"]) < WALL_NORMAL_Z  # [T, B, C]
     touching = (dist < 0) & alive[..., None]
     shanks = np.array([model.geom(g).id for g in anymal_d.SHANK_GEOMS])
     if np.all(model.geom_contype[shanks]):
-        report["shanks"] = _touching_report(touching & np.isin(contact_geom, shanks), alive, dist)
+        mine = touching & np.isin(contact_geom, shanks)
+        report["shanks"] = {**_touching_report(mine, alive, dist),
+                            "on_walls": float(on_wall[mine].mean()) if mine.any() else 0.0}
     for name, ids in sphere_ids(model).items():
         mine = touching & np.isin(contact_geom, ids)
         leg = np.zeros(model.ngeom, int)
         leg[ids] = np.arange(len(ids))
         centres = np.take_along_axis(np.asarray(rows["sphere_xpos"][name]),  # [T, B, C, 3]
-                                     leg[contact_geom][..., None], axis=2)
+                                     leg[contact_geom][..., None], axis=2)[mine]
         radius = float(model.geom_size[ids[0], 0])
-        none = np.asarray(unreachable(env.hmap, jnp.asarray(centres), radius, clearance_step))
+        none = unreachable(env.hmap, centres, radius)
         report[name] = {**_touching_report(mine, alive, dist),
-                        "unreachable": float(none[mine].mean()) if mine.any() else 0.0}
+                        "on_walls": float(on_wall[mine].mean()) if mine.any() else 0.0,
+                        "unreachable": float(none.mean()) if mine.any() else 0.0}
     return report
 
 
@@ -501,9 +535,6 @@ def main(argv=None):
                              "fell before it or stayed")
     parser.add_argument("--contacts", action="store_true",
                         help="also report the feet's, knees' (and shanks') terrain contacts")
-    parser.add_argument("--clearance-step", type=float, default=CLEARANCE_STEP, metavar="M",
-                        help="--contacts: sample each sphere's disk every M metres for `unreachable` "
-                             "(memory grows as 1/M^2)")
     parser.add_argument("--steps", action="store_true",
                         help="also report the footsteps: duty factor, step length, apex, slip")
     parser.add_argument("--curiosity", action="store_true",
@@ -516,8 +547,6 @@ def main(argv=None):
     parser.add_argument("--moved", type=float, nargs="+", default=[0.0, 0.5, 1.0, 2.0, 4.0],
                         help="target distances (m, straight ahead) the critic is asked about")
     args = parser.parse_args(argv)
-    if args.clearance_step <= 0:
-        parser.error(f"--clearance-step must be positive, got {args.clearance_step}")
     config, trainer, training = evaluate.load_training(args.ckpt)
     if args.std_scale != 1.0:
         if not args.sampled:
@@ -570,6 +599,7 @@ def main(argv=None):
             if args.contacts:
                 contact = state.pipeline_state._impl.contact
                 row.update(contact_dist=contact.dist, contact_geom=contact.geom[..., 1],
+                           contact_normal_z=contact.frame[..., 0, 2],
                            sphere_xpos={k: state.pipeline_state.geom_xpos[:, v]
                                         for k, v in spheres.items()})
             if args.returns:
@@ -617,7 +647,7 @@ def main(argv=None):
                                              jax.random.PRNGKey(args.seed + 1),
                                              float(config.ppo.clip_epsilon))
     if args.contacts:
-        report["contacts"] = contact_report(env, rows, args.clearance_step)
+        report["contacts"] = contact_report(env, rows)
     if args.steps:
         report["footsteps"] = footstep_report(np.asarray(rows["feet_xyz"]),
                                               np.asarray(rows["feet_clearance"]),

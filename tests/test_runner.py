@@ -350,27 +350,26 @@ def test_a_loaded_policy_samples_only_when_asked_and_the_gait_check_diagnostics(
     hidden = np.asarray(gait_check.hide_pits(jnp.asarray(shown), scan))[:, scan]
     np.testing.assert_allclose(hidden[0, :3], [0.55, 0.60, 0.50])
     np.testing.assert_array_equal(hidden[1], heights[1])
-    # No terrain reaches a sphere whose lowest point is above the highest ground under its disk: a
-    # 6 cm sphere 1 cm above a stone top is unreachable, 1 cm into it or 3 cm beside its edge not.
+    # A sphere's clearance is its distance to the surface's triangles less its radius. A stone for
+    # x >= 0.12 m (2 cm cells) rises 0.5 m over the cell before it, the line z = 25 (x - 0.1): a
+    # 6 cm sphere 1 cm above the stone top clears it by 0.01, 1 cm into it by -0.01; one beside
+    # that wall at (0.07, 0.3) is |25 (0.07 - 0.1) - 0.3| / sqrt(626) from it; one 7 cm above the
+    # pit floor clears it by 0.01. A foot whose side rests on the edge of a stone 1 m high (as
+    # between a stone and a pit), its centre 2.95 cm beside the edge and 0.6 mm above the top,
+    # touches it 2 mm deep, though the stone reaches only 2 mm into its disk.
     from terrains import scan as terrain_scan
     ground = np.zeros((11, 11), np.float32)
-    ground[:, 6:] = 0.5  # a stone for x >= 0.12 m (2 cm cells)
+    ground[:, 6:] = 0.5
     hmap = terrain_scan.HeightMap(jnp.asarray(ground), jnp.zeros(2), 0.02)
-    centres = jnp.array([[0.16, 0.1, 0.57], [0.16, 0.1, 0.55], [0.07, 0.1, 0.3], [0.02, 0.1, 0.07]])
-    np.testing.assert_array_equal(np.asarray(gait_check.unreachable(hmap, centres, 0.06)),
+    centres = np.array([[0.16, 0.1, 0.57], [0.16, 0.1, 0.55], [0.07, 0.1, 0.3], [0.02, 0.1, 0.07]])
+    np.testing.assert_allclose(np.asarray(gait_check.clearance(hmap, jnp.asarray(centres), 0.06)),
+                               [0.01, -0.01, 1.05 / np.sqrt(626) - 0.06, 0.01], atol=1e-6)
+    np.testing.assert_array_equal(gait_check.unreachable(hmap, centres, 0.06, chunk=3),
                                   [True, False, False, True])
-    np.testing.assert_allclose(np.asarray(gait_check.clearance(hmap, centres[:2], 0.06)),
-                               [0.01, -0.01], atol=1e-6)
-    # A disk whose rim just reaches a stone's corner (x, y >= 0.12 m): sampled every 1 cm the
-    # highest point found is on the corner cell's slope (0.4375 m), every 2.5 mm the stone top.
-    corner = np.zeros((11, 11), np.float32)
-    corner[6:, 6:] = 0.5
-    corner_map = terrain_scan.HeightMap(jnp.asarray(corner), jnp.zeros(2), 0.02)
-    rim = jnp.array([[0.0825, 0.0825, 0.525]])
-    np.testing.assert_allclose(np.asarray(gait_check.clearance(corner_map, rim, 0.055)), [0.0325],
-                               atol=1e-6)
-    np.testing.assert_allclose(np.asarray(gait_check.clearance(corner_map, rim, 0.055, 0.0025)),
-                               [-0.03], atol=1e-6)
+    edge = terrain_scan.HeightMap(jnp.asarray(2 * ground), jnp.zeros(2), 0.02)
+    foot = jnp.array([[0.12 - 0.0295, 0.1, 1.0006]])
+    np.testing.assert_allclose(np.asarray(gait_check.clearance(edge, foot, 0.0315)),
+                               [np.hypot(0.0295, 0.0006) - 0.0315], atol=1e-6)
     # Footsteps, dt 0.1 s: robot 0's first foot swings twice (0.3 m and 0.08 m, apexes 5 and 2 cm,
     # 0.2 and 0.1 s) and slides 2 cm in one stance step; its other feet stand. Robot 1 dies after
     # 3 steps in the middle of a swing, which does not count.
