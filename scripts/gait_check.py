@@ -53,8 +53,8 @@ that no terrain can make (the sphere more than 1 mm from the surface's triangles
 collider (`--set sim.sphere_heightfield=mjx`) makes such contacts by the edges of stones.
 
 `--steps` reports the footsteps (`footstep_report`): duty factor, touchdowns per foot and second,
-step length, swing apex and time, and slip in stance. A gait whose steps are shorter than a gap
-puts a foot into it unless it places its feet.
+step length, swing apex and time, slip in stance, and how often a foot is down in a gap. A gait
+whose steps are shorter than a gap puts a foot into it unless it places its feet.
 
 `--curiosity` reports the RND reward the checkpoint's own networks would add in training
 (`curiosity_report`), beside the env's reward per step: is the novelty of a gap's edge worth
@@ -410,6 +410,24 @@ def unreachable(hmap, centres: np.ndarray, radius: float, chunk: int = 4096) -> 
     return (np.concatenate(gaps)[:len(centres)] if gaps else np.zeros(0)) > 1e-3
 
 
+# A foot's reach (m) in `gap_depth`: the terrain this close to it, horizontally, is the stone it
+# dropped from; and how deep (m) below that stone's top a foot over a pit is in the gap.
+GAP_REACH = 0.1
+IN_GAP_DEPTH = 0.05
+
+
+def gap_depth(hmap, centres: jax.Array, reach: float = GAP_REACH) -> jax.Array:
+    """[...] m: how far spheres at `centres` [..., 3] are below the highest terrain within `reach`
+    of them (sampled every 2 cm) where the terrain under their centre is a pit
+    (`tiles.PIT_THRESHOLD`); 0 elsewhere. A foot that dropped into a gap has a depth of several cm,
+    one stepping over a gap above the stones' level none."""
+    ticks = np.arange(-reach, reach + 1e-9, 0.02)
+    offsets = jnp.asarray(np.stack(np.meshgrid(ticks, ticks), axis=-1).reshape(-1, 2), jnp.float32)
+    top = jnp.max(terrain_scan.height_at(hmap, centres[..., None, :2] + offsets), axis=-1)
+    over_pit = terrain_scan.height_at(hmap, centres[..., :2]) < tiles.PIT_THRESHOLD
+    return jnp.where(over_pit, jnp.maximum(top - centres[..., 2], 0.0), 0.0)
+
+
 # A foot is in stance while its sphere is this close to the terrain (`clearance`): MJX's soft contacts
 # let a loaded foot sink a few mm, and a foot lifted more than 1 cm carries no weight.
 STANCE_CLEARANCE = 0.01  # m
@@ -421,13 +439,14 @@ def _runs(flags: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)))
 
 
-def footstep_report(feet_xyz: np.ndarray, feet_clearance: np.ndarray, alive: np.ndarray,
-                    dt: float) -> dict:
+def footstep_report(feet_xyz: np.ndarray, feet_clearance: np.ndarray, feet_gap_depth: np.ndarray,
+                    alive: np.ndarray, dt: float) -> dict:
     """The gait's footsteps, over all feet and robots.
 
     Args:
       feet_xyz: [T, B, 4, 3] foot sphere centres, world frame, m.
       feet_clearance: [T, B, 4] `clearance` of the feet, m.
+      feet_gap_depth: [T, B, 4] `gap_depth` of the feet, m.
       alive: [T, B] bool, the state still in the robot's first episode (False from the step that
         ended it on: `env.step` has reset it there).
       dt: control step, s.
@@ -436,9 +455,11 @@ def footstep_report(feet_xyz: np.ndarray, feet_clearance: np.ndarray, alive: np.
     second; and, over the complete swings (stance before and after, robot alive throughout), the
     median and 90th percentile of the step length (horizontal distance from lift-off to touchdown),
     of the apex (highest foot centre above its height at lift-off) and of the swing time; and the
-    mean horizontal foot speed in stance (slip).
+    mean horizontal foot speed in stance (slip); and the share of alive foot-steps, and of alive
+    robot-steps, with a foot in a gap (`gap_depth` > `IN_GAP_DEPTH`).
     """
     stance = feet_clearance < STANCE_CLEARANCE
+    in_gap = feet_gap_depth > IN_GAP_DEPTH
     alive_feet = np.broadcast_to(alive[..., None], stance.shape)
     speed = np.linalg.norm(np.diff(feet_xyz[..., :2], axis=0), axis=-1) / dt  # [T-1, B, 4]
     slipping = stance[1:] & stance[:-1] & alive_feet[1:]
@@ -464,7 +485,9 @@ def footstep_report(feet_xyz: np.ndarray, feet_clearance: np.ndarray, alive: np.
             "step_length_m_p50_p90": quantiles(lengths),
             "apex_m_p50_p90": quantiles(apexes),
             "swing_s_p50_p90": quantiles(swing_times),
-            "stance_slip_m_per_s": float(speed[slipping].mean()) if slipping.any() else 0.0}
+            "stance_slip_m_per_s": float(speed[slipping].mean()) if slipping.any() else 0.0,
+            "foot_steps_in_gap": float(in_gap[alive_feet].mean()),
+            "robot_steps_with_a_foot_in_gap": float(in_gap.any(-1)[alive].mean())}
 
 
 def sphere_ids(model) -> dict:
@@ -610,7 +633,8 @@ def main(argv=None):
             if args.steps:
                 feet = state.pipeline_state.site_xpos[:, foot_sites]
                 row.update(feet_xyz=feet,
-                           feet_clearance=clearance(env.hmap, feet, anymal_d.FOOT_RADIUS))
+                           feet_clearance=clearance(env.hmap, feet, anymal_d.FOOT_RADIUS),
+                           feet_gap_depth=gap_depth(env.hmap, feet))
             return (state, alive), row
 
         target = state.info["target_pos"]
@@ -651,6 +675,7 @@ def main(argv=None):
     if args.steps:
         report["footsteps"] = footstep_report(np.asarray(rows["feet_xyz"]),
                                               np.asarray(rows["feet_clearance"]),
+                                              np.asarray(rows["feet_gap_depth"]),
                                               np.asarray(rows["alive"]), env.dt)
     if args.gaps or args.crossing:
         near, width = first_gap(env.hmap, start, target)

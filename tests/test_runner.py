@@ -381,7 +381,12 @@ def test_a_loaded_policy_samples_only_when_asked_and_the_gait_check_diagnostics(
     feet[:, 0, 0, 2] = [0.03, 0.03, 0.06, 0.08, 0.03, 0.03, 0.05, 0.03]
     alive = np.ones((8, 2), bool)
     alive[3:, 1] = False
-    steps = gait_check.footstep_report(feet, feet_clearance, alive, 0.1)
+    # Robot 0's second foot is 8 cm down in a gap for two steps, 3 cm for one (not counted).
+    gap = np.zeros((8, 2, 4), np.float32)
+    gap[[4, 5, 6], 0, 1] = [0.08, 0.08, 0.03]
+    steps = gait_check.footstep_report(feet, feet_clearance, gap, alive, 0.1)
+    assert steps["foot_steps_in_gap"] == pytest.approx(2 / 44)
+    assert steps["robot_steps_with_a_foot_in_gap"] == pytest.approx(2 / 11)
     assert steps["swings"] == 2
     assert steps["duty_factor"] == pytest.approx(40 / 44)
     assert steps["touchdowns_per_foot_second"] == pytest.approx(2 / 4.4)
@@ -397,6 +402,10 @@ def test_a_loaded_policy_samples_only_when_asked_and_the_gait_check_diagnostics(
     start = np.array([[0.02, 0.1], [0.02, 0.02], [0.02, 0.1]])
     target = np.array([[0.2, 0.1], [0.06, 0.02], [0.12, 0.1]])
     near, widths = gait_check.first_gap(hmap, start, target)
+    # A foot 6 cm below the stones' top over that pit is 6 cm into the gap; one above the stones'
+    # level over it, or one on a stone, is not in it.
+    np.testing.assert_allclose(np.asarray(gait_check.gap_depth(hmap, jnp.array(
+        [[0.12, 0.1, -0.06], [0.12, 0.1, 0.05], [0.02, 0.1, -0.06]]))), [0.06, 0.0, 0.0], atol=1e-6)
     np.testing.assert_allclose(widths, [0.06, 0.0, 0.03], atol=0.011)
     np.testing.assert_allclose(near, [0.08, np.inf, 0.08], atol=0.011)
     # Who crossed the first gap (far edge 1 m out; robot 3 has none), and their returns.
