@@ -109,10 +109,16 @@ def _triangles(h, centre: jax.Array, radius: jax.Array, subgrid_size) -> jax.Arr
         return jnp.stack([dx * (col + c) - h.size[0], dy * (row + r) - h.size[1],
                           h.data[col + c, row + r] * h.size[2]], axis=-1)
 
+    return cell_triangles(vertex)
+
+
+def cell_triangles(vertex) -> jax.Array:
+    """MuJoCo's split of heightfield cells into two triangles, (0,0)-(1,1)-(0,1) and
+    (0,0)-(1,0)-(1,1): `vertex(dc, dr)` gives the cells' corner (col + dc, row + dr) [..., cells, 3]
+    -> triangles [..., 2 * cells, 3 vertices, 3]."""
     v00, v10, v01, v11 = vertex(0, 0), vertex(1, 0), vertex(0, 1), vertex(1, 1)
-    # MuJoCo's split of a cell: (0,0)-(1,1)-(0,1) and (0,0)-(1,0)-(1,1).
-    return jnp.concatenate([jnp.stack([v00, v11, v01], axis=1),
-                            jnp.stack([v00, v10, v11], axis=1)])
+    return jnp.concatenate([jnp.stack([v00, v11, v01], axis=-2),
+                            jnp.stack([v00, v10, v11], axis=-2)], axis=-3)
 
 
 def _unique_points(idx: jax.Array, pos: jax.Array) -> jax.Array:

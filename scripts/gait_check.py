@@ -390,9 +390,7 @@ def clearance(hmap, centres: jax.Array, radius: float) -> jax.Array:
                           hmap.origin[1] + (row + dr) * hmap.resolution,
                           hmap.heights[row + dr, col + dc]], axis=-1)
 
-    v00, v10, v01, v11 = vertex(0, 0), vertex(1, 0), vertex(0, 1), vertex(1, 1)
-    triangles = jnp.concatenate([jnp.stack([v00, v11, v01], axis=2),
-                                 jnp.stack([v00, v10, v11], axis=2)], axis=1)  # [N, 2c^2, 3, 3]
+    triangles = hfield_contacts.cell_triangles(vertex)  # [N, 2 cells^2, 3, 3]
     closest = jax.vmap(hfield_contacts.closest_point_on_triangle)(
         centres, triangles[:, :, 0], triangles[:, :, 1], triangles[:, :, 2])
     distance = jnp.min(jnp.linalg.norm(closest - centres[:, None], axis=-1), axis=-1)
@@ -496,12 +494,13 @@ def sphere_ids(model) -> dict:
             for name, geoms in (("feet", anymal_d.FOOT_GEOMS), ("knees", anymal_d.KNEE_GEOMS))}
 
 
-def _touching_report(mine, alive, dist) -> dict:
+def _touching_report(mine, alive, dist, on_wall) -> dict:
     depths = -dist[mine]
     return {"robot_steps_touching": float(mine.any(-1).sum() / max(alive.sum(), 1)),
             "contacts": int(mine.sum()),
             "depth_m_p1_p50_p99": ([float(q) for q in np.percentile(depths, [1, 50, 99])]
-                                   if depths.size else [])}
+                                   if depths.size else []),
+            "on_walls": float(on_wall[mine].mean()) if mine.any() else 0.0}
 
 
 # A contact whose normal's upward component is below this (more than 60 degrees from vertical) is
@@ -522,9 +521,8 @@ def contact_report(env, rows) -> dict:
     touching = (dist < 0) & alive[..., None]
     shanks = np.array([model.geom(g).id for g in anymal_d.SHANK_GEOMS])
     if np.all(model.geom_contype[shanks]):
-        mine = touching & np.isin(contact_geom, shanks)
-        report["shanks"] = {**_touching_report(mine, alive, dist),
-                            "on_walls": float(on_wall[mine].mean()) if mine.any() else 0.0}
+        report["shanks"] = _touching_report(touching & np.isin(contact_geom, shanks), alive, dist,
+                                            on_wall)
     for name, ids in sphere_ids(model).items():
         mine = touching & np.isin(contact_geom, ids)
         leg = np.zeros(model.ngeom, int)
@@ -533,8 +531,7 @@ def contact_report(env, rows) -> dict:
                                      leg[contact_geom][..., None], axis=2)[mine]
         radius = float(model.geom_size[ids[0], 0])
         none = unreachable(env.hmap, centres, radius)
-        report[name] = {**_touching_report(mine, alive, dist),
-                        "on_walls": float(on_wall[mine].mean()) if mine.any() else 0.0,
+        report[name] = {**_touching_report(mine, alive, dist, on_wall),
                         "unreachable": float(none.mean()) if mine.any() else 0.0}
     return report
 
