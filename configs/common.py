@@ -96,9 +96,9 @@ def s2_bb_rewards(rewards: config_dict.ConfigDict) -> None:
 
 
 def keep_the_lower_levels(config: config_dict.ConfigDict) -> None:
-    """Two measured departures for the specialists, from their first iteration on. They were
+    """Three measured departures for the specialists, from their first iteration on. They were
     measured on runs resumed past their first hundreds of iterations, where the paper's settings
-    lost the lower levels:
+    lost the lower levels or got stuck on an upper one:
 
     - review episodes (`env.curriculum.review_fraction=0.3`): 30 % of the episodes are played on a
       band drawn from 0 to the robot's frontier. Without them the paper's relaxed curriculum moved
@@ -109,7 +109,14 @@ def keep_the_lower_levels(config: config_dict.ConfigDict) -> None:
       (results/rev_h200.md);
     - no curiosity after arrival (`rnd.pays_after_arrival=False`, as the generalist's): with it,
       review episodes alone kept 21 % of the level-0 robots at the target, with this 37 %
-      (results/s2_pace_cpu.md).
+      (results/s2_pace_cpu.md);
+    - a demotion margin (`env.curriculum.demotion_margin=0.2`): a robot keeps its band only if it
+      beats random actions' remaining-distance ratio by 0.2. With the paper's 0, Balance-Beams'
+      level 7 held 55 % of the robots and none of its episodes succeeded; resumed side by side from
+      1207 for ~190 iterations on an H100, the margin's arm succeeded in 0.525 of 200 trials a
+      level over levels 0-6 at 3.5 m, the control's 0.277; Stones-2Rows with it from 1346 to 1539
+      went from 0.444 to 0.526 (results/rev6_h100.md).
     """
     config.env.curriculum.review_fraction = 0.3
+    config.env.curriculum.demotion_margin = 0.2
     config.rnd.pays_after_arrival = False

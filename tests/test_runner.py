@@ -99,9 +99,11 @@ def test_the_generalist_config_holds_its_measured_departures_in_every_variant():
         assert specialist.env.rewards.move_in_direction.iterations == 150
         # The measured departures of Stones-2Rows and Balance-Beams (configs/common.py).
         assert specialist.env.curriculum.review_fraction == 0.3
+        assert specialist.env.curriculum.demotion_margin == 0.2
         assert specialist.rnd.pays_after_arrival is False
     sb_config = sb.get_config()  # Stepping-Beams keeps the paper's
     assert sb_config.env.curriculum.review_fraction == 0.0
+    assert sb_config.env.curriculum.demotion_margin == 0.0
     assert sb_config.rnd.pays_after_arrival is True
     assert se.get_config("velocity").rnd.pays_after_arrival is True  # no target to arrive at
     with pytest.raises(ValueError, match="'velocity' variant .* generalist's ablation"):
