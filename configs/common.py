@@ -115,7 +115,8 @@ def keep_the_lower_levels(config: config_dict.ConfigDict) -> None:
       level 7 held 55 % of the robots and none of its episodes succeeded; resumed side by side from
       1207 for ~190 iterations on an H100, the margin's arm succeeded in 0.525 of 200 trials a
       level over levels 0-6 at 3.5 m, the control's 0.277; Stones-2Rows with it from 1346 to 1539
-      went from 0.444 to 0.526 (results/rev6_h100.md).
+      went from 0.444 to 0.526, its robots' mean frontier still falling at the end (7.45 to
+      3.67; results/rev6_h100.md).
     """
     config.env.curriculum.review_fraction = 0.3
     config.env.curriculum.demotion_margin = 0.2
