@@ -15,9 +15,9 @@ and send a robot that solved the hardest band to a uniformly random band.
   actions close there (ratio 0.987): over 1208-1454, 56 % of the episodes were played on level 7,
   where none succeeded, at a mean ratio of 0.836, and levels 3-6 were lost (results/rev4_h100.md).
   With 0.2, over 61 iterations from the same 1207, the robots whose band was level 7 fell from
-  57.4 % to 9.6 %, most back to level 6 (results/rev5_h200.md); over ~190 iterations, training
-  success on level 6 rose to 22 % (control: 2.7 %) and the read-out's mean over levels 0-6 to
-  0.525 (control: 0.277; results/rev6_h100.md). `configs/s2.py` and `configs/bb.py` use 0.2.
+  57.4 % to 9.6 %, most back to level 6 (results/rev5_h200.md). `configs/s2.py` and
+  `configs/bb.py` use 0.2; the longer A/B that made it their setting is in
+  `configs.common.keep_the_lower_levels`.
 * `standard` (Rudin et al. 2022, the paper's "w/o curriculum" ablation): demote whenever the robot did
   not reach its target.
 * `fixed`: robots stay on their band (evaluation on given levels).
