@@ -44,6 +44,7 @@ episode, a horizontal force acts on all four feet for 0.4 s (`push_recovery`), p
 from __future__ import annotations
 
 import argparse
+import collections
 import dataclasses
 import datetime
 import json
@@ -59,6 +60,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 from ml_collections import config_dict  # noqa: E402
 
@@ -476,14 +478,18 @@ def transfer_value(rates: dict[int, float]) -> int:
 
 
 def _distinct_labels(actors: list[Actor]) -> list[Actor]:
-    """The actors with a "-2", "-3" ... after a label already taken (two runs' folders of one
-    name), so that no curve or JSON entry hides another."""
+    """The actors with labels no two share, so that no curve or JSON entry hides another: a label
+    that several take (two runs' folders of one name, or a run's and its shipped copy) gets each
+    one's iteration after it ("s2@1346", "s2@1539"), then a "-2", "-3" ... if that is taken too."""
+    names = collections.Counter(actor.label for actor in actors)
     seen: dict[str, int] = {}
     out = []
     for actor in actors:
-        seen[actor.label] = seen.get(actor.label, 0) + 1
-        count = seen[actor.label]
-        out.append(actor if count == 1 else dataclasses.replace(actor, label=f"{actor.label}-{count}"))
+        label = actor.label if names[actor.label] == 1 else f"{actor.label}@{actor.step}"
+        seen[label] = seen.get(label, 0) + 1
+        if seen[label] > 1:
+            label = f"{label}-{seen[label]}"
+        out.append(dataclasses.replace(actor, label=label))
     return out
 
 
@@ -498,6 +504,8 @@ def _plot(x, series: dict, xlabel: str, title: str, out: pathlib.Path):
     fig, ax = plt.subplots(figsize=(5.5, 3.6), layout="constrained")
     for label, y in series.items():
         ax.plot(x, y, marker="o", label=label)
+    if all(float(v).is_integer() for v in x):  # levels and forces: no ticks between them
+        ax.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
     ax.set_xlabel(xlabel)
     ax.set_ylabel("success rate")
     ax.set_ylim(-0.02, 1.02)

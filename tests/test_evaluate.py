@@ -55,7 +55,7 @@ def test_evaluate_and_render_a_tiny_checkpoint(untrained_generalist, tmp_path):
                             "--terrains", "2", "--out", str(tmp_path), "--name", "two"])
     assert evaluate.compilations == compiled  # the same test as above, already compiled
     first, second = result["success_by_level"].values()
-    assert list(result["success_by_level"]) == [generalist.name, f"{generalist.name}-2"]
+    assert list(result["success_by_level"]) == [f"{generalist.name}@0", f"{generalist.name}@0-2"]
     assert first == second == {"0": first["0"], "9": first["9"]}
     # Success vs distance on one level (the paper's Fig. 8): one key per distance, its own plot,
     # one compile for the sweep. The untrained policy stands where it spawned: every target at 0 m
@@ -122,6 +122,14 @@ def test_evaluate_and_render_a_tiny_checkpoint(untrained_generalist, tmp_path):
         env=dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "osmesa")))
     assert result.returncode == 0, result.stderr[-2000:]
     assert out.read_bytes()[:6] == b"GIF89a" and "frames" in result.stdout
+
+
+def test_checkpoints_of_one_name_are_told_apart_by_their_iteration():
+    def actor(label, step):
+        return evaluate.Actor(config=None, act=None, params=None, label=label, step=step)
+    labels = [a.label for a in evaluate._distinct_labels(
+        [actor("s2", 1346), actor("s2", 1539), actor("bb", 1400), actor("s2", 1539)])]
+    assert labels == ["s2@1346", "s2@1539", "bb", "s2@1539-2"]
 
 
 def test_the_plot_names_a_run_s_checkpoints_folder_by_its_run():
