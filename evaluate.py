@@ -482,11 +482,11 @@ def _distinct_labels(actors: list[Actor]) -> list[Actor]:
     that several take (two runs' folders of one name, or a run's and its shipped copy) gets each
     one's iteration after it ("s2@1346", "s2@1539"), then a "-2", "-3" ... if that is taken too."""
     names = collections.Counter(actor.label for actor in actors)
-    seen: dict[str, int] = {}
+    seen = collections.Counter()
     out = []
     for actor in actors:
         label = actor.label if names[actor.label] == 1 else f"{actor.label}@{actor.step}"
-        seen[label] = seen.get(label, 0) + 1
+        seen[label] += 1
         if seen[label] > 1:
             label = f"{label}-{seen[label]}"
         out.append(dataclasses.replace(actor, label=label))
@@ -504,7 +504,7 @@ def _plot(x, series: dict, xlabel: str, title: str, out: pathlib.Path):
     fig, ax = plt.subplots(figsize=(5.5, 3.6), layout="constrained")
     for label, y in series.items():
         ax.plot(x, y, marker="o", label=label)
-    if all(float(v).is_integer() for v in x):  # levels and forces: no ticks between them
+    if all(float(v).is_integer() for v in x):  # levels, forces, whole metres: no ticks between
         ax.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
     ax.set_xlabel(xlabel)
     ax.set_ylabel("success rate")
